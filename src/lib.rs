@@ -1,0 +1,16 @@
+//! hevx — a design-space explorer for parallel hybrid electric vehicles.
+//!
+//! The model (`MODEL.md`, from the dissertation in `shared/seed`) lives in [`model`], one file
+//! per component; drive cycles in [`cycle`]; design files in [`design`]; energy management in
+//! [`control`]; the cycle simulation in [`sim`]; trace output in [`trace`].
+
+pub mod control;
+pub mod cycle;
+pub mod design;
+pub mod error;
+pub mod model;
+pub mod sim;
+pub mod trace;
+pub mod units;
+
+pub use error::{HevxError, Result};

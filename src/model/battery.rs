@@ -1,0 +1,178 @@
+//! Battery: open-circuit voltage and internal resistance depending on SOC (seed §4.1.3,
+//! eqs 4.24–4.27; `MODEL.md` §6).
+//!
+//! Cell U_o = u0 − u1·(1−SOC), R = r0 + r1·(1−SOC). Pack: U_o·N_s, R·N_s/N_p, Q = N_p·C_cell.
+//! Terminal power P_b (> 0 discharging) = (U_o − R_i·I)·I, so
+//! I = (U_o − √(U_o² − 4·R_i·P_b))/(2·R_i) and dSOC/dt = −I/Q. A step is infeasible when
+//! U_o² < 4·R_i·P_b or |P_b| exceeds the cells' power rating.
+
+use serde::{Deserialize, Serialize};
+
+/// `[battery]` section of a design file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BatteryParams {
+    /// Cells in series N_s, –. Baseline 180 (seed §4.1).
+    pub cells_series: u32,
+    /// Parallel strings N_p, –. Baseline 5 (seed §4.1).
+    pub strings: u32,
+    /// Cell capacity, A·h. Baseline 2.2 (Sanyo NiMH, seed §4.1).
+    pub cell_capacity_ah: f64,
+    /// Cell mass, kg. Baseline 0.056 (seed §4.1).
+    pub cell_mass_kg: f64,
+    /// Cell power rating (charge and discharge), W. Baseline 45 (seed §4.1).
+    pub cell_power_w: f64,
+    /// Cell open-circuit voltage at SOC = 1, u0, V. Baseline 1.35 (assumed).
+    pub cell_ocv_full_v: f64,
+    /// Drop of the cell open-circuit voltage from SOC 1 to 0, u1, V. Baseline 0.20 (assumed).
+    pub cell_ocv_slope_v: f64,
+    /// Cell resistance at SOC = 1, r0, Ω. Baseline 0.006 (assumed).
+    pub cell_resistance_full_ohm: f64,
+    /// Rise of the cell resistance from SOC 1 to 0, r1, Ω. Baseline 0.004 (assumed).
+    pub cell_resistance_slope_ohm: f64,
+    /// Initial state of charge, –. Baseline 0.70 (seed Table B.1).
+    pub soc_initial: f64,
+    /// Lower end of the SOC window, –. Baseline 0.50 (seed §5.1.3).
+    pub soc_min: f64,
+    /// Upper end of the SOC window, –. Baseline 0.80 (seed §5.1.3).
+    pub soc_max: f64,
+}
+
+impl Default for BatteryParams {
+    fn default() -> Self {
+        BatteryParams {
+            cells_series: 180,
+            strings: 5,
+            cell_capacity_ah: 2.2,
+            cell_mass_kg: 0.056,
+            cell_power_w: 45.0,
+            cell_ocv_full_v: 1.35,
+            cell_ocv_slope_v: 0.20,
+            cell_resistance_full_ohm: 0.006,
+            cell_resistance_slope_ohm: 0.004,
+            soc_initial: 0.70,
+            soc_min: 0.50,
+            soc_max: 0.80,
+        }
+    }
+}
+
+/// The pack in SI, derived from [`BatteryParams`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Battery {
+    /// Pack open-circuit voltage at SOC 1, V.
+    pub ocv_full_v: f64,
+    /// Pack open-circuit voltage slope, V per unit (1 − SOC).
+    pub ocv_slope_v: f64,
+    /// Pack resistance at SOC 1, Ω.
+    pub resistance_full_ohm: f64,
+    /// Pack resistance slope, Ω per unit (1 − SOC).
+    pub resistance_slope_ohm: f64,
+    /// Charge capacity Q, C (A·s).
+    pub capacity_c: f64,
+    /// Power rating of the pack, W (both directions).
+    pub power_max_w: f64,
+    pub soc_initial: f64,
+    pub soc_min: f64,
+    pub soc_max: f64,
+}
+
+impl Battery {
+    pub fn new(p: &BatteryParams) -> Battery {
+        let ns = f64::from(p.cells_series);
+        let np = f64::from(p.strings);
+        Battery {
+            ocv_full_v: ns * p.cell_ocv_full_v,
+            ocv_slope_v: ns * p.cell_ocv_slope_v,
+            resistance_full_ohm: ns * p.cell_resistance_full_ohm / np,
+            resistance_slope_ohm: ns * p.cell_resistance_slope_ohm / np,
+            capacity_c: np * p.cell_capacity_ah * 3600.0,
+            power_max_w: ns * np * p.cell_power_w,
+            soc_initial: p.soc_initial,
+            soc_min: p.soc_min,
+            soc_max: p.soc_max,
+        }
+    }
+}
+
+/// Pack open-circuit voltage U_o(SOC), V (eq 4.26).
+pub fn battery_ocv(b: &Battery, soc: f64) -> f64 {
+    b.ocv_full_v - b.ocv_slope_v * (1.0 - soc)
+}
+
+/// Pack internal resistance R_i(SOC), Ω (eq 4.27).
+pub fn battery_resistance(b: &Battery, soc: f64) -> f64 {
+    b.resistance_full_ohm + b.resistance_slope_ohm * (1.0 - soc)
+}
+
+/// Current for terminal power `p_batt` (> 0 discharging), A (eq 4.25); NaN when infeasible
+/// (U_o² < 4·R_i·P_b or |P_b| above the pack rating).
+pub fn battery_current(b: &Battery, soc: f64, p_batt: f64) -> f64 {
+    if p_batt.abs() > b.power_max_w * (1.0 + 1e-9) {
+        return f64::NAN;
+    }
+    let u = battery_ocv(b, soc);
+    let r = battery_resistance(b, soc);
+    let disc = u * u - 4.0 * r * p_batt;
+    if disc < 0.0 {
+        return f64::NAN;
+    }
+    // (U − √disc)/(2R) written without cancellation: 2·P/(U + √disc).
+    2.0 * p_batt / (u + disc.sqrt())
+}
+
+/// dSOC/dt for a current, 1/s.
+pub fn battery_soc_rate(b: &Battery, current: f64) -> f64 {
+    -current / b.capacity_c
+}
+
+/// Terminal-power limits (p_min < 0 charging, p_max > 0 discharging) at `soc`, W.
+pub fn battery_power_limits(b: &Battery, soc: f64) -> (f64, f64) {
+    let u = battery_ocv(b, soc);
+    let r = battery_resistance(b, soc);
+    (-b.power_max_w, b.power_max_w.min(u * u / (4.0 * r)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn base() -> Battery {
+        Battery::new(&BatteryParams::default())
+    }
+
+    #[test]
+    fn pack_values() {
+        let b = base();
+        // R_i at SOC 0.7 = 180·(0.006 + 0.004·0.3)/5 = 0.2592 Ω; U_o = 180·(1.35 − 0.06) = 232.2 V.
+        assert!((battery_resistance(&b, 0.7) - 0.2592).abs() < 1e-12);
+        assert!((battery_ocv(&b, 0.7) - 232.2).abs() < 1e-9);
+        assert!((b.capacity_c - 5.0 * 2.2 * 3600.0).abs() < 1e-9);
+        assert!((b.power_max_w - 40_500.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn current_recovers_the_requested_power() {
+        let b = base();
+        for soc in [0.5, 0.65, 0.8] {
+            for p in [-40e3, -12e3, -1.0, 0.0, 3e3, 25e3, 40e3] {
+                let i = battery_current(&b, soc, p);
+                let back = (battery_ocv(&b, soc) - battery_resistance(&b, soc) * i) * i;
+                assert!(
+                    (back - p).abs() < 1e-6 * p.abs().max(1.0),
+                    "soc {soc} p {p}: {back}"
+                );
+            }
+        }
+        assert!(battery_current(&b, 0.7, 41e3).is_nan());
+        // Beyond U²/4R with a weak pack.
+        let weak = Battery::new(&BatteryParams {
+            strings: 1,
+            cell_power_w: 1e4,
+            ..BatteryParams::default()
+        });
+        let (_, pmax) = battery_power_limits(&weak, 0.7);
+        assert!(battery_current(&weak, 0.7, pmax * 1.01).is_nan());
+        assert!(battery_current(&weak, 0.7, pmax * 0.99).is_finite());
+    }
+}

@@ -1,0 +1,256 @@
+//! One design on one cycle under one causal controller: the quasi-static forward march over the
+//! cycle's steps, the per-step trace and the cycle summary (`MODEL.md` §2–8).
+
+use serde::Serialize;
+
+use crate::control::Controller;
+use crate::cycle::Cycle;
+use crate::model::battery::{battery_ocv, battery_resistance};
+use crate::model::torque_converter::TcState;
+use crate::model::vehicle::{vehicle_demand, vehicle_step, Vehicle};
+use crate::units::{J_PER_KWH, L_PER_GAL, M_PER_MI};
+
+/// SAE J1711 charge-balance tolerance on |ΔE/E_fuel|.
+pub const CHARGE_SUSTAINING_TOL: f64 = 0.01;
+/// Efficiency assumed for turning fuel into stored charge in the SOC correction (engine 30 % ×
+/// generator 90 %, `MODEL.md` §8).
+pub const SOC_CORRECTION_EFFICIENCY: f64 = 0.27;
+/// Wheel torque left unmet below which a step still counts as following the cycle, N·m.
+pub const UNMET_TOL_NM: f64 = 0.5;
+
+/// One row of the trace: the end time of a step and everything the step did.
+#[derive(Debug, Clone, Serialize)]
+pub struct TraceRow {
+    pub time_s: f64,
+    pub speed_mps: f64,
+    pub accel_mps2: f64,
+    pub grade: f64,
+    pub wheel_torque_nm: f64,
+    pub mode: &'static str,
+    pub cvt_ratio: f64,
+    pub tc_state: TcState,
+    pub crank_speed_radps: f64,
+    pub crank_torque_request_nm: f64,
+    pub engine_on: bool,
+    pub engine_speed_radps: f64,
+    pub engine_torque_nm: f64,
+    pub fuel_rate_kg_s: f64,
+    pub isa_torque_nm: f64,
+    pub isa_power_w: f64,
+    pub battery_power_w: f64,
+    pub battery_current_a: f64,
+    /// SOC at the end of the step.
+    pub soc: f64,
+    pub brake_torque_nm: f64,
+    pub unmet_torque_nm: f64,
+    pub feasible: bool,
+}
+
+/// Energy flows summed over a cycle, J. Signs: work delivered is positive.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct EnergyTotals {
+    pub fuel_j: f64,
+    pub engine_work_j: f64,
+    pub isa_work_j: f64,
+    pub isa_electrical_j: f64,
+    /// ∫P_b dt (> 0 discharged).
+    pub battery_terminal_j: f64,
+    /// ∫U_o·I dt, the change of stored chemical energy (> 0 discharged).
+    pub battery_internal_j: f64,
+    /// ∫I²·R_i dt.
+    pub battery_loss_j: f64,
+    pub tc_loss_j: f64,
+    pub cvt_loss_j: f64,
+    pub final_drive_loss_j: f64,
+    /// Energy taken by the friction brakes (≥ 0).
+    pub friction_brake_j: f64,
+    /// ∫max(F_tr·v̄, 0) dt.
+    pub tractive_positive_j: f64,
+    /// ∫min(F_tr·v̄, 0) dt.
+    pub tractive_negative_j: f64,
+    /// Wheel energy asked for but not delivered (≥ 0).
+    pub unmet_j: f64,
+}
+
+/// The summary of one run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub design: String,
+    pub cycle: String,
+    pub controller: String,
+    pub mass_kg: f64,
+    pub duration_s: f64,
+    pub distance_km: f64,
+    pub fuel_kg: f64,
+    pub fuel_l: f64,
+    /// Miles per US gallon; null when no fuel was burnt.
+    pub mpg: Option<f64>,
+    pub l_per_100km: f64,
+    pub soc_initial: f64,
+    pub soc_final: f64,
+    /// ΔE = ∫P_b dt at the battery terminals, J (> 0: the battery ended emptier).
+    pub battery_delta_e_j: f64,
+    /// ΔE / (fuel mass · H_v).
+    pub delta_e_over_fuel: f64,
+    /// |ΔE/E_fuel| ≤ 1 % (SAE J1711).
+    pub charge_sustaining: bool,
+    /// Fuel plus ΔE/(η·H_v) with η = 0.27 (seed eq 3.2), kg.
+    pub fuel_soc_corrected_kg: f64,
+    pub mpg_soc_corrected: Option<f64>,
+    pub tractive_energy_pos_kwh: f64,
+    pub friction_brake_energy_kwh: f64,
+    /// Time during which the drivetrain could not deliver the wheel torque, s.
+    pub unmet_demand_s: f64,
+    /// Steps whose decision broke a hard limit (none for a design that can follow the cycle).
+    pub infeasible_steps: usize,
+    pub engine_on_s: f64,
+    pub engine_starts: u32,
+    pub energy: EnergyTotals,
+}
+
+/// A run's summary and, when asked for, its trace.
+#[derive(Debug, Clone)]
+pub struct SimResult {
+    pub summary: Summary,
+    pub trace: Vec<TraceRow>,
+}
+
+/// Simulates `vehicle` on `cycle` under `controller`, starting at the design's initial SOC.
+pub fn simulate(
+    vehicle: &Vehicle,
+    cycle: &Cycle,
+    controller: &mut dyn Controller,
+    keep_trace: bool,
+) -> SimResult {
+    controller.reset(vehicle);
+    let b = &vehicle.battery;
+    let mut soc = b.soc_initial;
+    let mut e = EnergyTotals::default();
+    let mut trace = Vec::new();
+    let mut unmet_s = 0.0;
+    let mut infeasible = 0;
+    let mut engine_on_s = 0.0;
+    let mut starts = 0;
+    let mut engine_was_on = false;
+    let mut distance_m = 0.0;
+    let steps = cycle.steps();
+    if keep_trace {
+        trace.reserve(steps.len());
+    }
+    let mut t = cycle.time_s.first().copied().unwrap_or(0.0);
+    for s in &steps {
+        let d = vehicle_demand(vehicle, s);
+        let choice = controller.decide(vehicle, &d, soc);
+        let o = vehicle_step(vehicle, &d, soc, &choice.decision);
+        let dt = s.dt_s;
+        t += dt;
+        distance_m += s.v_mean_mps * dt;
+
+        let p_trac = d.torque_wheel * d.omega_wheel;
+        e.fuel_j += o.fuel_rate * vehicle.engine.lhv_j_per_kg * dt;
+        e.engine_work_j += o.torque_engine * o.omega_engine * dt;
+        e.isa_work_j += o.torque_isa * o.omega_crank * dt;
+        e.isa_electrical_j += o.power_isa_el * dt;
+        e.battery_terminal_j += o.power_battery * dt;
+        if o.current_battery.is_finite() {
+            e.battery_internal_j += battery_ocv(b, soc) * o.current_battery * dt;
+            e.battery_loss_j += battery_resistance(b, soc) * o.current_battery.powi(2) * dt;
+        }
+        e.tc_loss_j += o.power_loss_tc * dt;
+        e.cvt_loss_j += o.power_loss_cvt * dt;
+        e.final_drive_loss_j += o.power_loss_fd * dt;
+        e.friction_brake_j -= o.torque_brake * d.omega_wheel * dt;
+        e.unmet_j += o.torque_unmet * d.omega_wheel * dt;
+        if p_trac > 0.0 {
+            e.tractive_positive_j += p_trac * dt;
+        } else {
+            e.tractive_negative_j += p_trac * dt;
+        }
+        if o.torque_unmet > UNMET_TOL_NM {
+            unmet_s += dt;
+        }
+        if !o.feasible {
+            infeasible += 1;
+        }
+        if o.engine_on {
+            engine_on_s += dt;
+            if !engine_was_on {
+                starts += 1;
+            }
+        }
+        engine_was_on = o.engine_on;
+        if o.soc_rate.is_finite() {
+            soc += o.soc_rate * dt;
+        }
+        if keep_trace {
+            trace.push(TraceRow {
+                time_s: t,
+                speed_mps: s.v_mean_mps,
+                accel_mps2: s.accel_mps2,
+                grade: s.grade,
+                wheel_torque_nm: d.torque_wheel,
+                mode: choice.mode,
+                cvt_ratio: o.ratio,
+                tc_state: o.tc_state,
+                crank_speed_radps: o.omega_crank,
+                crank_torque_request_nm: o.torque_crank_request,
+                engine_on: o.engine_on,
+                engine_speed_radps: o.omega_engine,
+                engine_torque_nm: o.torque_engine,
+                fuel_rate_kg_s: o.fuel_rate,
+                isa_torque_nm: o.torque_isa,
+                isa_power_w: o.power_isa_el,
+                battery_power_w: o.power_battery,
+                battery_current_a: o.current_battery,
+                soc,
+                brake_torque_nm: o.torque_brake,
+                unmet_torque_nm: o.torque_unmet,
+                feasible: o.feasible,
+            });
+        }
+    }
+    // The engine of a conventional vehicle starts once, at key-on; a hybrid's first start counts.
+    let fuel_kg = e.fuel_j / vehicle.engine.lhv_j_per_kg;
+    let fuel_l = fuel_kg / vehicle.engine.fuel_density_kg_per_l;
+    let miles = distance_m / M_PER_MI;
+    let mpg = |litres: f64| (litres > 0.0).then(|| miles / (litres / L_PER_GAL));
+    let delta_e = e.battery_terminal_j;
+    let delta_e_over_fuel = if e.fuel_j > 0.0 {
+        delta_e / e.fuel_j
+    } else {
+        0.0
+    };
+    let corrected_kg =
+        fuel_kg + delta_e / (SOC_CORRECTION_EFFICIENCY * vehicle.engine.lhv_j_per_kg);
+    let summary = Summary {
+        design: vehicle.name.clone(),
+        cycle: cycle.name.clone(),
+        controller: controller.name().to_string(),
+        mass_kg: vehicle.mass.total_kg,
+        duration_s: cycle.duration_s(),
+        distance_km: distance_m / 1e3,
+        fuel_kg,
+        fuel_l,
+        mpg: mpg(fuel_l),
+        l_per_100km: if distance_m > 0.0 {
+            fuel_l / (distance_m / 1e5)
+        } else {
+            0.0
+        },
+        soc_initial: b.soc_initial,
+        soc_final: soc,
+        battery_delta_e_j: delta_e,
+        delta_e_over_fuel,
+        charge_sustaining: delta_e_over_fuel.abs() <= CHARGE_SUSTAINING_TOL,
+        fuel_soc_corrected_kg: corrected_kg,
+        mpg_soc_corrected: mpg(corrected_kg / vehicle.engine.fuel_density_kg_per_l),
+        tractive_energy_pos_kwh: e.tractive_positive_j / J_PER_KWH,
+        friction_brake_energy_kwh: e.friction_brake_j / J_PER_KWH,
+        unmet_demand_s: unmet_s,
+        infeasible_steps: infeasible,
+        engine_on_s,
+        engine_starts: starts,
+        energy: e,
+    };
+    SimResult { summary, trace }
+}

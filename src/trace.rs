@@ -1,0 +1,183 @@
+//! Writing a run's per-step trace as Parquet (through Polars) or CSV. Files are written to a
+//! temporary name beside the target and renamed into place, so a failed or interrupted write
+//! never leaves a truncated file under the final name.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use polars::prelude::*;
+
+use crate::error::{HevxError, Result};
+use crate::sim::TraceRow;
+
+/// A column of a table: a name with its unit, and its values.
+pub enum ColumnData {
+    F64(Vec<f64>),
+    Bool(Vec<bool>),
+    U32(Vec<u32>),
+    Str(Vec<String>),
+}
+
+/// A table as named columns, in order.
+pub struct Table {
+    pub columns: Vec<(&'static str, ColumnData)>,
+}
+
+impl Table {
+    /// The trace's columns. Names carry their units; `tc_state` is 0 locked, 1 open
+    /// (multiplication), 2 open (coupling), 3 disengaged.
+    pub fn from_trace(rows: &[TraceRow]) -> Table {
+        let f = |g: fn(&TraceRow) -> f64| ColumnData::F64(rows.iter().map(g).collect());
+        let b = |g: fn(&TraceRow) -> bool| ColumnData::Bool(rows.iter().map(g).collect());
+        Table {
+            columns: vec![
+                ("time_s", f(|r| r.time_s)),
+                ("speed_mps", f(|r| r.speed_mps)),
+                ("accel_mps2", f(|r| r.accel_mps2)),
+                ("grade", f(|r| r.grade)),
+                ("wheel_torque_nm", f(|r| r.wheel_torque_nm)),
+                (
+                    "mode",
+                    ColumnData::Str(rows.iter().map(|r| r.mode.to_string()).collect()),
+                ),
+                ("cvt_ratio", f(|r| r.cvt_ratio)),
+                (
+                    "tc_state",
+                    ColumnData::U32(rows.iter().map(|r| r.tc_state as u32).collect()),
+                ),
+                ("crank_speed_radps", f(|r| r.crank_speed_radps)),
+                ("crank_torque_request_nm", f(|r| r.crank_torque_request_nm)),
+                ("engine_on", b(|r| r.engine_on)),
+                ("engine_speed_radps", f(|r| r.engine_speed_radps)),
+                ("engine_torque_nm", f(|r| r.engine_torque_nm)),
+                ("fuel_rate_kg_s", f(|r| r.fuel_rate_kg_s)),
+                ("isa_torque_nm", f(|r| r.isa_torque_nm)),
+                ("isa_power_w", f(|r| r.isa_power_w)),
+                ("battery_power_w", f(|r| r.battery_power_w)),
+                ("battery_current_a", f(|r| r.battery_current_a)),
+                ("soc", f(|r| r.soc)),
+                ("brake_torque_nm", f(|r| r.brake_torque_nm)),
+                ("unmet_torque_nm", f(|r| r.unmet_torque_nm)),
+                ("feasible", b(|r| r.feasible)),
+            ],
+        }
+    }
+
+    pub fn height(&self) -> usize {
+        self.columns.first().map_or(0, |(_, c)| match c {
+            ColumnData::F64(v) => v.len(),
+            ColumnData::Bool(v) => v.len(),
+            ColumnData::U32(v) => v.len(),
+            ColumnData::Str(v) => v.len(),
+        })
+    }
+
+    /// The table as a Polars data frame.
+    pub fn to_dataframe(&self) -> PolarsResult<DataFrame> {
+        let cols = self
+            .columns
+            .iter()
+            .map(|(name, c)| {
+                let name: PlSmallStr = (*name).into();
+                match c {
+                    ColumnData::F64(v) => Column::new(name, v),
+                    ColumnData::Bool(v) => Column::new(name, v),
+                    ColumnData::U32(v) => Column::new(name, v),
+                    ColumnData::Str(v) => Column::new(name, v),
+                }
+            })
+            .collect();
+        DataFrame::new(self.height(), cols)
+    }
+
+    fn write_csv(&self, w: &mut impl Write) -> std::io::Result<()> {
+        let names: Vec<&str> = self.columns.iter().map(|(n, _)| *n).collect();
+        writeln!(w, "{}", names.join(","))?;
+        for i in 0..self.height() {
+            for (j, (_, c)) in self.columns.iter().enumerate() {
+                if j > 0 {
+                    w.write_all(b",")?;
+                }
+                match c {
+                    ColumnData::F64(v) => write!(w, "{}", v[i])?,
+                    ColumnData::Bool(v) => write!(w, "{}", v[i])?,
+                    ColumnData::U32(v) => write!(w, "{}", v[i])?,
+                    ColumnData::Str(v) => write!(w, "{}", v[i])?,
+                }
+            }
+            w.write_all(b"\n")?;
+        }
+        Ok(())
+    }
+}
+
+/// Output format chosen from a file's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    Parquet,
+    Csv,
+}
+
+impl Format {
+    pub fn from_path(path: &Path) -> Result<Format> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+        {
+            Some(e) if e == "parquet" => Ok(Format::Parquet),
+            Some(e) if e == "csv" => Ok(Format::Csv),
+            _ => Err(HevxError::Invalid(format!(
+                "{}: unknown output format (use a .parquet or .csv file name)",
+                path.display()
+            ))),
+        }
+    }
+}
+
+/// Writes `table` to `path` (format from its extension) through a temporary file and a rename.
+pub fn write_table(table: &Table, path: &Path) -> Result<()> {
+    let format = Format::from_path(path)?;
+    atomic_write(path, |file| match format {
+        Format::Csv => {
+            let mut w = std::io::BufWriter::new(file);
+            table.write_csv(&mut w)?;
+            w.flush()
+        }
+        Format::Parquet => {
+            let mut df = table.to_dataframe().map_err(std::io::Error::other)?;
+            ParquetWriter::new(file)
+                .finish(&mut df)
+                .map(|_| ())
+                .map_err(std::io::Error::other)
+        }
+    })
+}
+
+/// Creates `path` by writing a sibling temporary file with `write` and renaming it over `path`.
+/// On any error the temporary file is removed and `path` is left as it was.
+pub fn atomic_write(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        write(&mut f)?;
+        f.sync_all()?;
+        drop(f);
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        HevxError::io(path, e)
+    })
+}
