@@ -28,6 +28,10 @@ pub struct Cycle {
     /// Road grade at each sample, rise/run (dimensionless, 0.05 = 5 %); 0.0 when the source has
     /// no grade column; finite.
     pub grade: Vec<f64>,
+    /// Intervals `[t_start, t_end]`, s, in which the vehicle is parked with the key off (the
+    /// FTP-75 hot soak): no controller runs and the engine is off, even in a conventional
+    /// vehicle. Empty for every other cycle and for CSV files.
+    pub key_off_s: Vec<[f64; 2]>,
 }
 
 /// One simulation step, from sample `k-1` to sample `k` of a [`Cycle`].
@@ -41,6 +45,8 @@ pub struct Step {
     pub accel_mps2: f64,
     /// Mean grade over the step `(g_{k-1} + g_k) / 2`, rise/run.
     pub grade: f64,
+    /// True when the step lies inside one of the cycle's key-off intervals.
+    pub key_off: bool,
 }
 
 /// Summary figures of a cycle, as reported by `hevx cycles` and written to JSON.
@@ -148,9 +154,8 @@ fn canonical_name(name: &str) -> Option<&'static str> {
 /// `ftp75` is built from UDDS: all 1370 UDDS samples (`t = 0..=1369` s), then the 600 s hot
 /// soak as 1 Hz standstill samples (`t = 1370..=1968` s, `v = 0`), then UDDS samples
 /// `t = 0..=505` s shifted by 1369 + 600 s (`t = 1969..=2474` s): 2475 samples, 2474 s, and a
-/// distance of exactly the UDDS distance plus that of the first 505 s of UDDS. The soak is
-/// standstill like any stop; a simulator that should not count idle fuel during it (the engine
-/// is off in the test procedure) has to treat `t = 1369..1969` s specially.
+/// distance of exactly the UDDS distance plus that of the first 505 s of UDDS. The soak is a
+/// key-off interval (`key_off_s`): the engine is off during it, as in the test procedure.
 pub fn built_in(name: &str) -> Option<Cycle> {
     let canonical = canonical_name(name)?;
     if canonical == "ftp75" {
@@ -189,6 +194,7 @@ fn ftp75() -> Cycle {
         time_s,
         speed_mps,
         grade,
+        key_off_s: vec![[t_end, offset]],
     }
 }
 
@@ -521,6 +527,7 @@ pub fn from_csv_str(text: &str, file: &Path) -> Result<Cycle> {
         time_s,
         speed_mps,
         grade,
+        key_off_s: Vec::new(),
     })
 }
 
@@ -586,6 +593,10 @@ impl Cycle {
                     v_mean_mps: 0.5 * (v0 + v1),
                     accel_mps2: (v1 - v0) / dt_s,
                     grade: 0.5 * (self.grade[k - 1] + self.grade[k]),
+                    key_off: self
+                        .key_off_s
+                        .iter()
+                        .any(|[a, b]| self.time_s[k - 1] >= *a && self.time_s[k] <= *b),
                 }
             })
             .collect()
@@ -749,6 +760,7 @@ mod tests {
             time_s: vec![0.0, 1.0, 3.0],
             speed_mps: vec![0.0, 2.0, 4.0],
             grade: vec![0.0, 0.02, 0.04],
+            key_off_s: Vec::new(),
         };
         let steps = cycle.steps();
         assert_eq!(steps.len(), 2);

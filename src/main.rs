@@ -153,6 +153,7 @@ fn print_summary(s: &Summary) {
     println!("battery_delta_e_j        {:.0}", s.battery_delta_e_j);
     println!("delta_e_over_fuel        {:.5}", s.delta_e_over_fuel);
     println!("charge_sustaining        {}", s.charge_sustaining);
+    println!("battery_stored_delta_e_j {:.0}", s.battery_stored_delta_e_j);
     println!("fuel_soc_corrected_kg    {:.4}", s.fuel_soc_corrected_kg);
     println!("mpg_soc_corrected        {}", opt(s.mpg_soc_corrected));
     println!("tractive_energy_pos_kwh  {:.4}", s.tractive_energy_pos_kwh);

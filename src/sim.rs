@@ -3,11 +3,11 @@
 
 use serde::Serialize;
 
-use crate::control::Controller;
+use crate::control::{Choice, Controller};
 use crate::cycle::Cycle;
 use crate::model::battery::{battery_ocv, battery_resistance};
 use crate::model::torque_converter::TcState;
-use crate::model::vehicle::{vehicle_demand, vehicle_step, Vehicle};
+use crate::model::vehicle::{vehicle_demand, vehicle_step, Decision, Vehicle};
 use crate::units::{J_PER_KWH, L_PER_GAL, M_PER_MI};
 
 /// SAE J1711 charge-balance tolerance on |ΔE/E_fuel|.
@@ -94,7 +94,12 @@ pub struct Summary {
     pub delta_e_over_fuel: f64,
     /// |ΔE/E_fuel| ≤ 1 % (SAE J1711).
     pub charge_sustaining: bool,
-    /// Fuel plus ΔE/(η·H_v) with η = 0.27 (seed eq 3.2), kg.
+    /// Change of the energy stored in the battery, ∫U_o·I dt, J (> 0: the battery ended emptier;
+    /// same sign as −ΔSOC). Differs from ΔE by the battery's I²R losses.
+    pub battery_stored_delta_e_j: f64,
+    /// Fuel plus ΔE_stored/(η·H_v) with η = 0.27 (seed eq 3.2), kg. The stored change is used
+    /// rather than the terminal ΔE so that the correction has the sign of the SOC change (the
+    /// terminal energy also counts the round-trip losses already paid for in the fuel).
     pub fuel_soc_corrected_kg: f64,
     pub mpg_soc_corrected: Option<f64>,
     pub tractive_energy_pos_kwh: f64,
@@ -140,7 +145,20 @@ pub fn simulate(
     let mut t = cycle.time_s.first().copied().unwrap_or(0.0);
     for s in &steps {
         let d = vehicle_demand(vehicle, s);
-        let choice = controller.decide(vehicle, &d, soc);
+        let choice = if s.key_off {
+            Choice {
+                decision: Decision {
+                    ratio: vehicle.cvt.ratio_max,
+                    engine_on: false,
+                    engine_torque: 0.0,
+                    isa_charge: false,
+                    isa_discharge: false,
+                },
+                mode: "key-off",
+            }
+        } else {
+            controller.decide(vehicle, &d, soc)
+        };
         let o = vehicle_step(vehicle, &d, soc, &choice.decision);
         let dt = s.dt_s;
         t += dt;
@@ -209,7 +227,6 @@ pub fn simulate(
             });
         }
     }
-    // The engine of a conventional vehicle starts once, at key-on; a hybrid's first start counts.
     let fuel_kg = e.fuel_j / vehicle.engine.lhv_j_per_kg;
     let fuel_l = fuel_kg / vehicle.engine.fuel_density_kg_per_l;
     let miles = distance_m / M_PER_MI;
@@ -220,8 +237,8 @@ pub fn simulate(
     } else {
         0.0
     };
-    let corrected_kg =
-        fuel_kg + delta_e / (SOC_CORRECTION_EFFICIENCY * vehicle.engine.lhv_j_per_kg);
+    let stored = e.battery_internal_j;
+    let corrected_kg = fuel_kg + stored / (SOC_CORRECTION_EFFICIENCY * vehicle.engine.lhv_j_per_kg);
     let summary = Summary {
         design: vehicle.name.clone(),
         cycle: cycle.name.clone(),
@@ -242,6 +259,7 @@ pub fn simulate(
         battery_delta_e_j: delta_e,
         delta_e_over_fuel,
         charge_sustaining: delta_e_over_fuel.abs() <= CHARGE_SUSTAINING_TOL,
+        battery_stored_delta_e_j: stored,
         fuel_soc_corrected_kg: corrected_kg,
         mpg_soc_corrected: mpg(corrected_kg / vehicle.engine.fuel_density_kg_per_l),
         tractive_energy_pos_kwh: e.tractive_positive_j / J_PER_KWH,

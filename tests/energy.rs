@@ -233,3 +233,31 @@ fn hybrid_uses_its_battery_and_beats_the_conventional_on_udds() {
     assert_eq!(e.engine_starts, 1);
     assert_eq!(e.engine_on_s, c.duration_s());
 }
+
+#[test]
+fn ftp75_soak_is_key_off_and_fuel_adds_up() {
+    let d = design("designs/conventional.toml");
+    let v = Vehicle::new(&d);
+    let run = |c: &Cycle| {
+        let mut k = control::build("engine-only", &d).unwrap();
+        simulate(&v, c, k.as_mut(), false).summary
+    };
+    let udds = cycle::built_in("udds").unwrap();
+    let hot = Cycle {
+        name: "udds_0_505".into(),
+        time_s: udds.time_s[..=505].to_vec(),
+        speed_mps: udds.speed_mps[..=505].to_vec(),
+        grade: udds.grade[..=505].to_vec(),
+        key_off_s: vec![],
+    };
+    let ftp = run(&cycle::built_in("ftp75").unwrap());
+    let (a, b) = (run(&udds), run(&hot));
+    assert!(
+        (ftp.fuel_kg - (a.fuel_kg + b.fuel_kg)).abs() < 1e-12,
+        "{} vs {}",
+        ftp.fuel_kg,
+        a.fuel_kg + b.fuel_kg
+    );
+    assert_eq!(ftp.engine_starts, 2);
+    assert_eq!(ftp.engine_on_s, 2474.0 - 600.0);
+}
