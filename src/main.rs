@@ -32,6 +32,22 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The analytic sliding optimal control for constant-power cruising (seed §5.1.2): P_req*
+    /// and the fuel saving over the engine alone at each speed.
+    Sliding {
+        /// Design file (TOML).
+        #[arg(long)]
+        design: PathBuf,
+        /// Cruising speeds, mph, comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0])]
+        speed_mph: Vec<f64>,
+        /// Fixed CVT ratio of the analysis (the seed uses direct drive).
+        #[arg(long, default_value_t = 1.0)]
+        cvt_ratio: f64,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Simulate one design on one drive cycle under one controller.
     Simulate {
         /// Design file (TOML); every key is optional over the baseline.
@@ -40,9 +56,11 @@ enum Command {
         /// A built-in cycle name (see `hevx cycles`) or a CSV file.
         #[arg(long)]
         cycle: String,
-        /// Energy management: engine-only or rules.
+        /// Energy management: engine-only, rules, pmp, ecms, dp or pmp-window.
         #[arg(long, default_value = "rules")]
         controller: String,
+        #[command(flatten)]
+        optimal: OptimalArgs,
         /// Print the summary as JSON.
         #[arg(long)]
         json: bool,
@@ -50,6 +68,43 @@ enum Command {
         #[arg(long)]
         trace: Option<PathBuf>,
     },
+}
+
+/// Settings of the optimal controllers (pmp, ecms, dp, pmp-window).
+#[derive(clap::Args, Clone)]
+struct OptimalArgs {
+    /// CVT ratios per step in the candidate grid.
+    #[arg(long, default_value_t = 16)]
+    ratios: u32,
+    /// Engine torques per ratio in the candidate grid (the engine-alone torque is added).
+    #[arg(long, default_value_t = 32)]
+    torques: u32,
+    /// Charge-sustaining tolerance on |SOC(t_f) − SOC(0)|.
+    #[arg(long, default_value_t = 0.001)]
+    soc_tolerance: f64,
+    /// SOC grid step of dp.
+    #[arg(long, default_value_t = 0.001)]
+    dp_soc_step: f64,
+    /// Prediction-window length of pmp-window, s.
+    #[arg(long, default_value_t = 300.0)]
+    window_s: f64,
+    /// Re-planning interval of pmp-window, s (default: the window length).
+    #[arg(long)]
+    window_step_s: Option<f64>,
+}
+
+impl OptimalArgs {
+    fn params(&self) -> hevx::control::OptimalParams {
+        hevx::control::OptimalParams {
+            ratios: self.ratios,
+            torques: self.torques,
+            soc_tolerance: self.soc_tolerance,
+            dp_soc_step: self.dp_soc_step,
+            window_s: self.window_s,
+            window_step_s: self.window_step_s.unwrap_or(self.window_s),
+            ..hevx::control::OptimalParams::default()
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -69,9 +124,16 @@ fn run(cli: Cli) -> Result<()> {
             design,
             cycle,
             controller,
+            optimal,
             json,
             trace,
-        } => cmd_simulate(&design, &cycle, &controller, json, trace),
+        } => cmd_simulate(&design, &cycle, &controller, &optimal.params(), json, trace),
+        Command::Sliding {
+            design,
+            speed_mph,
+            cvt_ratio,
+            json,
+        } => cmd_sliding(&design, &speed_mph, cvt_ratio, json),
     }
 }
 
@@ -113,12 +175,13 @@ fn cmd_simulate(
     design: &std::path::Path,
     cycle_arg: &str,
     controller: &str,
+    opt: &hevx::control::OptimalParams,
     json: bool,
     trace: Option<PathBuf>,
 ) -> Result<()> {
     let d = Design::from_file(design)?;
     let cyc = cycle::resolve(cycle_arg)?;
-    let mut ctrl = control::build(controller, &d)?;
+    let mut ctrl = control::build_with(controller, &d, opt)?;
     if let Some(path) = &trace {
         // Reject a bad extension before simulating.
         hevx::trace::Format::from_path(path)?;
@@ -165,4 +228,73 @@ fn print_summary(s: &Summary) {
     println!("infeasible_steps         {}", s.infeasible_steps);
     println!("engine_on_s              {:.1}", s.engine_on_s);
     println!("engine_starts            {}", s.engine_starts);
+    let c = &s.control;
+    if let Some(l) = c.lambda0 {
+        println!("lambda0_kg               {l:.6}");
+    }
+    if let Some(n) = c.shooting_iterations {
+        println!("shooting_iterations      {n}");
+    }
+    if let Some(ok) = c.converged {
+        println!("converged                {ok}");
+    }
+    if let Some(n) = c.windows {
+        println!("windows                  {n}");
+    }
+    if let Some(g) = &c.dp_soc_grid {
+        println!("dp_soc_grid              {g}");
+    }
+    if let Some(r) = &c.infeasible_reason {
+        println!("infeasible_reason        {r}");
+    }
+}
+
+fn cmd_sliding(design: &std::path::Path, speeds: &[f64], ratio: f64, json: bool) -> Result<()> {
+    let d = Design::from_file(design)?;
+    for &s in speeds {
+        if !(s.is_finite() && s > 0.0) {
+            anyhow::bail!("--speed-mph: value {s} must be a positive number");
+        }
+    }
+    if !(ratio.is_finite() && ratio > 0.0) {
+        anyhow::bail!("--cvt-ratio: value {ratio} must be a positive number");
+    }
+    let v = Vehicle::new(&d);
+    let rows = hevx::control::sliding::sliding_table(&v, speeds, ratio);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    println!(
+        "{:>9} {:>10} {:>9} {:>12} {:>8} {:>10} {:>9} {:>7} {:>10} {:>10} {:>9}  note",
+        "speed_mph",
+        "engine_rpm",
+        "p_req_kw",
+        "p_req_star_kw",
+        "sliding",
+        "p_ice2_kw",
+        "lambda_kg",
+        "mu",
+        "fuel_sl_g_s",
+        "fuel_eng_g_s",
+        "saving_%"
+    );
+    for r in &rows {
+        println!(
+            "{:>9.1} {:>10.0} {:>9.2} {:>12.2} {:>8} {:>10.2} {:>9.4} {:>7.3} {:>10.4} {:>10.4} {:>9.2}  {}",
+            r.speed_mph,
+            r.engine_speed_rpm,
+            r.p_req_kw,
+            r.p_req_star_kw,
+            r.sliding_optimal,
+            r.p_ice2_kw,
+            r.lambda_kg,
+            r.mu,
+            r.fuel_rate_sliding_g_s,
+            r.fuel_rate_engine_alone_g_s,
+            r.fuel_saving_pct,
+            r.note.as_deref().unwrap_or("")
+        );
+    }
+    Ok(())
 }

@@ -3,11 +3,12 @@
 
 use serde::Serialize;
 
-use crate::control::{Choice, Controller};
+use crate::control::candidates::key_off_decision;
+use crate::control::{Choice, Controller, ControllerReport};
 use crate::cycle::Cycle;
 use crate::model::battery::{battery_ocv, battery_resistance};
 use crate::model::torque_converter::TcState;
-use crate::model::vehicle::{vehicle_demand, vehicle_step, Decision, Vehicle};
+use crate::model::vehicle::{vehicle_demand, vehicle_step, Vehicle};
 use crate::units::{J_PER_KWH, L_PER_GAL, M_PER_MI};
 
 /// SAE J1711 charge-balance tolerance on |ΔE/E_fuel|.
@@ -44,6 +45,10 @@ pub struct TraceRow {
     pub brake_torque_nm: f64,
     pub unmet_torque_nm: f64,
     pub feasible: bool,
+    /// Co-state λ used in the step, kg (optimal controllers; NaN otherwise).
+    pub lambda_kg: f64,
+    /// Hamiltonian of the applied control, kg/s (optimal controllers; NaN otherwise).
+    pub hamiltonian_kg_s: f64,
 }
 
 /// Energy flows summed over a cycle, J. Signs: work delivered is positive.
@@ -110,6 +115,10 @@ pub struct Summary {
     pub infeasible_steps: usize,
     pub engine_on_s: f64,
     pub engine_starts: u32,
+    /// What an optimal controller found (λ(0), shooting iterations, convergence, the reason a
+    /// design is infeasible, the DP grid); empty for the heuristics.
+    #[serde(flatten)]
+    pub control: ControllerReport,
     pub energy: EnergyTotals,
 }
 
@@ -127,7 +136,7 @@ pub fn simulate(
     controller: &mut dyn Controller,
     keep_trace: bool,
 ) -> SimResult {
-    controller.reset(vehicle);
+    controller.reset(vehicle, cycle);
     let b = &vehicle.battery;
     let mut soc = b.soc_initial;
     let mut e = EnergyTotals::default();
@@ -143,21 +152,12 @@ pub fn simulate(
         trace.reserve(steps.len());
     }
     let mut t = cycle.time_s.first().copied().unwrap_or(0.0);
-    for s in &steps {
+    for (k, s) in steps.iter().enumerate() {
         let d = vehicle_demand(vehicle, s);
         let choice = if s.key_off {
-            Choice {
-                decision: Decision {
-                    ratio: vehicle.cvt.ratio_max,
-                    engine_on: false,
-                    engine_torque: 0.0,
-                    isa_charge: false,
-                    isa_discharge: false,
-                },
-                mode: "key-off",
-            }
+            Choice::plain(key_off_decision(vehicle), "key-off")
         } else {
-            controller.decide(vehicle, &d, soc)
+            controller.decide(vehicle, k, &d, soc)
         };
         let o = vehicle_step(vehicle, &d, soc, &choice.decision);
         let dt = s.dt_s;
@@ -224,6 +224,8 @@ pub fn simulate(
                 brake_torque_nm: o.torque_brake,
                 unmet_torque_nm: o.torque_unmet,
                 feasible: o.feasible,
+                lambda_kg: choice.costate,
+                hamiltonian_kg_s: choice.hamiltonian,
             });
         }
     }
@@ -268,6 +270,7 @@ pub fn simulate(
         infeasible_steps: infeasible,
         engine_on_s,
         engine_starts: starts,
+        control: controller.report(),
         energy: e,
     };
     SimResult { summary, trace }

@@ -59,6 +59,8 @@ impl Table {
                 ("brake_torque_nm", f(|r| r.brake_torque_nm)),
                 ("unmet_torque_nm", f(|r| r.unmet_torque_nm)),
                 ("feasible", b(|r| r.feasible)),
+                ("lambda_kg", f(|r| r.lambda_kg)),
+                ("hamiltonian_kg_s", f(|r| r.hamiltonian_kg_s)),
             ],
         }
     }

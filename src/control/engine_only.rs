@@ -24,7 +24,7 @@ impl Controller for EngineOnly {
         "engine-only"
     }
 
-    fn decide(&mut self, v: &Vehicle, d: &Demand, soc: f64) -> Choice {
+    fn decide(&mut self, v: &Vehicle, _step: usize, d: &Demand, soc: f64) -> Choice {
         let make = |ratio: f64| {
             let cr = vehicle_crank_request(v, d, ratio, true);
             Decision {
@@ -50,6 +50,6 @@ impl Controller for EngineOnly {
         } else {
             "drive"
         };
-        Choice { decision, mode }
+        Choice::plain(decision, mode)
     }
 }

@@ -5,9 +5,15 @@
 //! off below idle, regeneration before friction braking, both machines at their maximum (and the
 //! shortfall recorded) when the request exceeds them.
 
+pub mod candidates;
+pub mod dp;
 pub mod engine_only;
+pub mod pmp;
 pub mod rules;
+pub mod sliding;
+pub mod window;
 
+use crate::cycle::Cycle;
 use crate::design::Design;
 use crate::error::{HevxError, Result};
 use crate::model::cvt::cvt_ratio_grid;
@@ -17,30 +23,180 @@ use crate::model::vehicle::{vehicle_step, Decision, Demand, Outcome, Vehicle};
 pub struct Choice {
     pub decision: Decision,
     pub mode: &'static str,
+    /// Co-state λ used for this step, kg (optimal controllers; NaN otherwise).
+    pub costate: f64,
+    /// Hamiltonian of the chosen candidate, kg/s (optimal controllers; NaN otherwise).
+    pub hamiltonian: f64,
+}
+
+impl Choice {
+    /// A choice of a controller without co-state.
+    pub fn plain(decision: Decision, mode: &'static str) -> Choice {
+        Choice {
+            decision,
+            mode,
+            costate: f64::NAN,
+            hamiltonian: f64::NAN,
+        }
+    }
+}
+
+/// What an optimal controller reports about its solution (all `None` for causal heuristics).
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct ControllerReport {
+    /// Initial co-state λ(0) found by shooting, kg (first window for `pmp-window`).
+    pub lambda0: Option<f64>,
+    /// Cycle simulations the shooting needed (summed over windows).
+    pub shooting_iterations: Option<u32>,
+    /// Whether |SOC(t_f) − SOC(0)| met the tolerance (every window for `pmp-window`).
+    pub converged: Option<bool>,
+    /// Why the design could not be made charge-sustaining or could not follow the cycle.
+    pub infeasible_reason: Option<String>,
+    /// The SOC grid of `dp`, e.g. "0.500:0.001:0.800 (301 points)".
+    pub dp_soc_grid: Option<String>,
+    /// Hamiltonian-candidate evaluations spent (planning and the final pass).
+    pub candidate_evaluations: u64,
+    /// Number of prediction windows (`pmp-window`).
+    pub windows: Option<u32>,
 }
 
 /// A causal energy-management strategy.
 pub trait Controller {
     /// Name as given on the command line.
     fn name(&self) -> &'static str;
-    /// Called once before a cycle starts.
-    fn reset(&mut self, _vehicle: &Vehicle) {}
-    /// Chooses the control for one step at state of charge `soc`.
-    fn decide(&mut self, vehicle: &Vehicle, demand: &Demand, soc: f64) -> Choice;
+    /// Called once before a cycle starts; optimal controllers plan over the whole cycle here.
+    fn reset(&mut self, _vehicle: &Vehicle, _cycle: &Cycle) {}
+    /// Chooses the control for step `step` (0-based index into `Cycle::steps`) at state of
+    /// charge `soc`. Not called for key-off steps.
+    fn decide(&mut self, vehicle: &Vehicle, step: usize, demand: &Demand, soc: f64) -> Choice;
+    /// What the controller found (optimal controllers), after the run.
+    fn report(&self) -> ControllerReport {
+        ControllerReport::default()
+    }
 }
 
 /// The controllers the command line knows.
-pub const CONTROLLERS: &[&str] = &["engine-only", "rules"];
+pub const CONTROLLERS: &[&str] = &["engine-only", "rules", "pmp", "ecms", "dp", "pmp-window"];
 
-/// Builds a controller by name with the parameters of `design`.
-pub fn build(name: &str, design: &Design) -> Result<Box<dyn Controller>> {
+/// Builds a controller by name with the parameters of `design` and the optimal-control
+/// settings `opt` (grids, tolerances, window).
+pub fn build_with(name: &str, design: &Design, opt: &OptimalParams) -> Result<Box<dyn Controller>> {
+    opt.validate()?;
     match name {
         "engine-only" => Ok(Box::new(engine_only::EngineOnly::default())),
         "rules" => Ok(Box::new(rules::Rules::new(design.rules.clone()))),
+        "pmp" => Ok(Box::new(pmp::Pmp::new(
+            opt.clone(),
+            pmp::BatteryModel::Variable,
+        ))),
+        "ecms" => Ok(Box::new(pmp::Pmp::new(
+            opt.clone(),
+            pmp::BatteryModel::Constant,
+        ))),
+        "dp" => Ok(Box::new(dp::Dp::new(opt.clone()))),
+        "pmp-window" => Ok(Box::new(window::PmpWindow::new(opt.clone()))),
         other => Err(HevxError::Invalid(format!(
             "unknown controller `{other}` (known: {})",
             CONTROLLERS.join(", ")
         ))),
+    }
+}
+
+/// Builds a controller by name with default optimal-control settings.
+pub fn build(name: &str, design: &Design) -> Result<Box<dyn Controller>> {
+    build_with(name, design, &OptimalParams::default())
+}
+
+/// Settings of the optimal controllers (`pmp`, `ecms`, `dp`, `pmp-window`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OptimalParams {
+    /// CVT ratios per step, spread evenly over the design's range. Default 16 (`MODEL.md` §7).
+    pub ratios: u32,
+    /// Engine torques per ratio, spread evenly over [0, T_max(ω)]; the engine-alone torque is
+    /// added to them. Default 32 (`MODEL.md` §7).
+    pub torques: u32,
+    /// Charge-sustaining tolerance on |SOC(t_f) − SOC(0)|, –. Default 0.001.
+    pub soc_tolerance: f64,
+    /// Largest number of cycle simulations in one shooting. Default 150.
+    pub max_iterations: u32,
+    /// Penalty slope above `soc_max`, γ1, kg/s per unit SOC (seed eq 5.21). Default 0.01.
+    pub gamma_high_kg_s: f64,
+    /// Penalty slope below `soc_min`, γ2, kg/s per unit SOC (seed eq 5.21). Default 0.01.
+    pub gamma_low_kg_s: f64,
+    /// Hamiltonian band within which candidates count as tied, kg/s; ties go to the candidate
+    /// that moves SOC toward its target (the singular, sliding arcs of seed §5.1.2). Default 1e-9.
+    pub tie_kg_s: f64,
+    /// SOC grid step of `dp`, –. Default 0.001.
+    pub dp_soc_step: f64,
+    /// Prediction-window length of `pmp-window`, s. Default 300 (seed §5.1.4).
+    pub window_s: f64,
+    /// How often `pmp-window` re-plans, s; equal to `window_s` gives the seed's consecutive
+    /// windows, shorter gives a receding horizon. Default 300.
+    pub window_step_s: f64,
+}
+
+impl Default for OptimalParams {
+    fn default() -> Self {
+        OptimalParams {
+            ratios: 16,
+            torques: 32,
+            soc_tolerance: 0.001,
+            max_iterations: 150,
+            gamma_high_kg_s: 0.01,
+            gamma_low_kg_s: 0.01,
+            tie_kg_s: 1e-9,
+            dp_soc_step: 0.001,
+            window_s: 300.0,
+            window_step_s: 300.0,
+        }
+    }
+}
+
+impl OptimalParams {
+    /// Rejects settings no solver can use, naming the setting and its value.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |k: &str, v: f64, why: &str| Err(HevxError::Invalid(format!("{k} = {v}: {why}")));
+        if self.ratios < 1 {
+            return bad("ratios", self.ratios.into(), "must be at least 1");
+        }
+        if self.torques < 2 {
+            return bad("torques", self.torques.into(), "must be at least 2");
+        }
+        for (k, v) in [
+            ("soc_tolerance", self.soc_tolerance),
+            ("dp_soc_step", self.dp_soc_step),
+            ("window_s", self.window_s),
+            ("window_step_s", self.window_step_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(k, v, "must be a positive number");
+            }
+        }
+        for (k, v) in [
+            ("gamma_high_kg_s", self.gamma_high_kg_s),
+            ("gamma_low_kg_s", self.gamma_low_kg_s),
+            ("tie_kg_s", self.tie_kg_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(k, v, "must be a non-negative number");
+            }
+        }
+        if self.window_step_s > self.window_s {
+            return bad(
+                "window_step_s",
+                self.window_step_s,
+                "must not exceed window_s",
+            );
+        }
+        if self.max_iterations < 2 {
+            return bad(
+                "max_iterations",
+                self.max_iterations.into(),
+                "must be at least 2",
+            );
+        }
+        Ok(())
     }
 }
 

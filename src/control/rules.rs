@@ -18,6 +18,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::{best_over_ratios, Choice, Controller};
+use crate::cycle::Cycle;
 use crate::design::Range;
 use crate::model::battery::battery_power_limits;
 use crate::model::engine::engine_max_torque;
@@ -138,12 +139,12 @@ impl Controller for Rules {
         "rules"
     }
 
-    fn reset(&mut self, v: &Vehicle) {
+    fn reset(&mut self, v: &Vehicle, _cycle: &Cycle) {
         self.soc_target = self.params.soc_target.unwrap_or(v.battery.soc_initial);
         self.engine_peak_power_w = engine_peak_power(v);
     }
 
-    fn decide(&mut self, v: &Vehicle, d: &Demand, soc: f64) -> Choice {
+    fn decide(&mut self, v: &Vehicle, _step: usize, d: &Demand, soc: f64) -> Choice {
         let p = &self.params;
         let n = p.ratios.max(1);
         let hybrid = v.isa.present();
@@ -166,10 +167,7 @@ impl Controller for Rules {
                 isa_charge: false,
                 isa_discharge: false,
             };
-            return Choice {
-                decision,
-                mode: "stop",
-            };
+            return Choice::plain(decision, "stop");
         }
 
         if p_req <= 0.0 && hybrid {
@@ -182,10 +180,7 @@ impl Controller for Rules {
                 isa_discharge: false,
             };
             let (decision, _) = best_over_ratios(v, d, soc, n, make, |o| o.power_battery);
-            return Choice {
-                decision,
-                mode: "decelerate",
-            };
+            return Choice::plain(decision, "decelerate");
         }
 
         if hybrid
@@ -203,10 +198,7 @@ impl Controller for Rules {
             };
             let (decision, out) = best_over_ratios(v, d, soc, n, make, |o| o.power_battery);
             if out.feasible && out.torque_unmet <= 1e-6 {
-                return Choice {
-                    decision,
-                    mode: "start",
-                };
+                return Choice::plain(decision, "start");
             }
         }
 
@@ -220,10 +212,7 @@ impl Controller for Rules {
                 isa_discharge: false,
             };
             let (decision, _) = best_over_ratios(v, d, soc, n, make, |o| o.fuel_rate);
-            return Choice {
-                decision,
-                mode: "decelerate",
-            };
+            return Choice::plain(decision, "decelerate");
         }
 
         if p_crank > p.hard_accel_power_frac * self.engine_peak_power_w {
@@ -245,10 +234,7 @@ impl Controller for Rules {
                 }
             };
             let (decision, _) = best_over_ratios(v, d, soc, n, make, |o| o.fuel_rate);
-            return Choice {
-                decision,
-                mode: "accelerate",
-            };
+            return Choice::plain(decision, "accelerate");
         }
 
         // Cruise: engine power = request + SOC correction, on the least-fuel ratio.
@@ -273,9 +259,6 @@ impl Controller for Rules {
             }
         };
         let (decision, _) = best_over_ratios(v, d, soc, n, make, |o| o.fuel_rate);
-        Choice {
-            decision,
-            mode: "cruise",
-        }
+        Choice::plain(decision, "cruise")
     }
 }

@@ -121,6 +121,17 @@ pub fn battery_current(b: &Battery, soc: f64, p_batt: f64) -> f64 {
     2.0 * p_batt / (u + disc.sqrt())
 }
 
+/// ∂I/∂SOC at constant terminal power, A per unit SOC: from R·I² − U·I + P = 0,
+/// dI = (I²·dR − I·dU)/(U − 2·R·I) with dU/dSOC = `ocv_slope_v`, dR/dSOC = −`resistance_slope_ohm`.
+/// Used by the co-state equation λ' = −∂H/∂SOC. NaN where the current is infeasible.
+pub fn battery_current_dsoc(b: &Battery, soc: f64, p_batt: f64) -> f64 {
+    let i = battery_current(b, soc, p_batt);
+    let u = battery_ocv(b, soc);
+    let r = battery_resistance(b, soc);
+    let root = u - 2.0 * r * i; // = √(U² − 4·R·P)
+    -(i * b.ocv_slope_v + i * i * b.resistance_slope_ohm) / root
+}
+
 /// dSOC/dt for a current, 1/s.
 pub fn battery_soc_rate(b: &Battery, current: f64) -> f64 {
     -current / b.capacity_c
@@ -174,5 +185,20 @@ mod tests {
         let (_, pmax) = battery_power_limits(&weak, 0.7);
         assert!(battery_current(&weak, 0.7, pmax * 1.01).is_nan());
         assert!(battery_current(&weak, 0.7, pmax * 0.99).is_finite());
+    }
+
+    #[test]
+    fn current_sensitivity_matches_finite_differences() {
+        let b = base();
+        for p in [-30e3, -5e3, 4e3, 35e3] {
+            let h = 1e-6;
+            let fd =
+                (battery_current(&b, 0.65 + h, p) - battery_current(&b, 0.65 - h, p)) / (2.0 * h);
+            let an = battery_current_dsoc(&b, 0.65, p);
+            assert!(
+                (fd - an).abs() < 1e-5 * an.abs().max(1e-3),
+                "p {p}: {fd} vs {an}"
+            );
+        }
     }
 }

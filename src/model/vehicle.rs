@@ -228,6 +228,19 @@ pub struct Outcome {
 /// power limits; a positive shortfall is unmet demand, a negative surplus goes to the friction
 /// brakes (seed Table 5.1: the brakes take only what the ISA cannot).
 pub fn vehicle_step(v: &Vehicle, d: &Demand, soc: f64, dec: &Decision) -> Outcome {
+    vehicle_step_within(v, d, soc, dec, battery_power_limits(&v.battery, soc))
+}
+
+/// [`vehicle_step`] with the battery's terminal-power limits `(p_min, p_max)` given rather than
+/// taken at `soc`. The optimal controllers tabulate candidates once per step with the
+/// SOC-independent pack rating and check the SOC-dependent voltage limit when they use them.
+pub fn vehicle_step_within(
+    v: &Vehicle,
+    d: &Demand,
+    soc: f64,
+    dec: &Decision,
+    limits: (f64, f64),
+) -> Outcome {
     let cr = vehicle_crank_request(v, d, dec.ratio, dec.engine_on);
     let e = &v.engine;
     let w = cr.omega_crank;
@@ -262,7 +275,7 @@ pub fn vehicle_step(v: &Vehicle, d: &Demand, soc: f64, dec: &Decision) -> Outcom
     }
 
     // ISA within its envelope and the battery's power limits.
-    let (p_lo, p_hi) = battery_power_limits(&v.battery, soc);
+    let (p_lo, p_hi) = limits;
     let (mut t_lo, mut t_hi) = if driven {
         isa_torque_limits(&v.isa, w, p_lo, p_hi)
     } else {

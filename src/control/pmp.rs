@@ -1,0 +1,721 @@
+//! `pmp` and `ecms`: Pontryagin's minimum principle with co-state shooting (seed §5.1.3,
+//! eqs 5.21–5.25 and 5.42; `MODEL.md` §7), and its constant-λ, constant-battery form (§5.1.2).
+//!
+//! At each step the candidate of least Hamiltonian
+//! H = ṁ_f + λ·dSOC/dt + γ1·(SOC − S_max)·[SOC > S_max] + γ2·(S_min − SOC)·[SOC < S_min]
+//! is applied (the penalty terms do not depend on the control, so they only enter the co-state).
+//! The co-state follows λ' = −∂H/∂SOC = −λ·∂(dSOC/dt)/∂SOC − γ1·[SOC > S_max] + γ2·[SOC < S_min],
+//! with ∂(dSOC/dt)/∂SOC from the SOC-dependent U_o and R_i at the chosen candidate's power.
+//! Shooting finds λ(0) with |SOC(t_f) − SOC(0)| ≤ tolerance: a bracket grown from the
+//! energy-equivalent guess, then Illinois false position safeguarded by bisection.
+//!
+//! `ecms` uses the same candidates with λ held constant and U_o, R_i frozen at SOC(0) in the
+//! Hamiltonian (the SOC itself still evolves with the full battery model).
+//!
+//! The SOC window [soc_min, soc_max] is kept as a hard state constraint (a control that would
+//! carry SOC out of it is not admitted); the seed's penalties γ1, γ2 still enter the co-state
+//! should SOC ever lie outside. Without the hard limit the penalised co-state runs away in a
+//! forward march (past S_max, λ' = −γ1 makes charging ever more attractive) and the final SOC
+//! jumps with λ(0) instead of varying smoothly.
+//!
+//! Candidates whose H lies within `tie_kg_s` of the least are tied; the tie goes to the one that
+//! moves SOC toward its target. That is how a singular arc — the sliding control of seed
+//! §5.1.2, where two controls have the same H — is followed: the solver chatters between them
+//! and holds SOC, instead of the bang-bang jump across the tolerance a strict argmin would give.
+
+use std::sync::Arc;
+
+use super::candidates::{cycle_candidates, CycleCandidates, StepCandidates};
+use super::{Choice, Controller, ControllerReport, OptimalParams};
+use crate::cycle::Cycle;
+use crate::model::battery::{
+    battery_current, battery_current_dsoc, battery_ocv, battery_resistance, Battery,
+};
+use crate::model::vehicle::{Demand, Vehicle};
+use crate::sim::UNMET_TOL_NM;
+
+/// How the Hamiltonian sees the battery.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BatteryModel {
+    /// U_o(SOC), R_i(SOC), λ varying (`pmp`).
+    Variable,
+    /// U_o, R_i frozen at SOC(0), λ constant (`ecms`).
+    Constant,
+}
+
+/// The battery as the Hamiltonian sees it at one SOC.
+#[derive(Debug, Clone, Copy)]
+struct HamiltonianBattery {
+    ocv: f64,
+    resistance: f64,
+    capacity_c: f64,
+}
+
+impl HamiltonianBattery {
+    fn at(b: &Battery, soc: f64) -> Self {
+        HamiltonianBattery {
+            ocv: battery_ocv(b, soc),
+            resistance: battery_resistance(b, soc),
+            capacity_c: b.capacity_c,
+        }
+    }
+
+    /// dSOC/dt for terminal power `p`, 1/s (NaN beyond the voltage limit).
+    fn soc_rate(&self, p: f64) -> f64 {
+        let disc = self.ocv * self.ocv - 4.0 * self.resistance * p;
+        if disc < 0.0 {
+            return f64::NAN;
+        }
+        -(2.0 * p / (self.ocv + disc.sqrt())) / self.capacity_c
+    }
+}
+
+/// H = ṁ_f + λ·dSOC/dt + SOC-window penalty, kg/s.
+pub fn pmp_hamiltonian(fuel_rate: f64, lambda: f64, soc_rate: f64, penalty: f64) -> f64 {
+    fuel_rate + lambda * soc_rate + penalty
+}
+
+/// The SOC-window penalty of seed eq 5.21, kg/s.
+pub fn pmp_soc_penalty(b: &Battery, opt: &OptimalParams, soc: f64) -> f64 {
+    if soc > b.soc_max {
+        opt.gamma_high_kg_s * (soc - b.soc_max)
+    } else if soc < b.soc_min {
+        opt.gamma_low_kg_s * (b.soc_min - soc)
+    } else {
+        0.0
+    }
+}
+
+/// λ' = −∂H/∂SOC for the candidate of terminal power `p_batt`, kg/s.
+pub fn pmp_costate_rate(
+    b: &Battery,
+    opt: &OptimalParams,
+    soc: f64,
+    lambda: f64,
+    p_batt: f64,
+) -> f64 {
+    // ∂(dSOC/dt)/∂SOC = −(∂I/∂SOC)/Q.
+    let dsdot = -battery_current_dsoc(b, soc, p_batt) / b.capacity_c;
+    let mut rate = -lambda * dsdot;
+    if soc > b.soc_max {
+        rate -= opt.gamma_high_kg_s;
+    } else if soc < b.soc_min {
+        rate += opt.gamma_low_kg_s;
+    }
+    if rate.is_finite() {
+        rate
+    } else {
+        0.0
+    }
+}
+
+/// How ties are broken: candidates within `band_kg_s` of the least Hamiltonian are tied, and
+/// the tie goes to the one that moves SOC toward `soc`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tie {
+    pub soc: f64,
+    pub band_kg_s: f64,
+}
+
+/// The choice of one step.
+#[derive(Debug, Clone, Copy)]
+pub struct PmpChoice {
+    /// Index into the step's candidates.
+    pub index: usize,
+    /// Hamiltonian of the chosen candidate, kg/s.
+    pub hamiltonian: f64,
+}
+
+/// The candidate of least Hamiltonian at (`soc`, `lambda`); ties (see [`Tie`]) go to the
+/// candidate that moves SOC toward `tie.soc` (normally the target; shooting moves it, and may
+/// widen the band, to apportion a singular arc). `soc_target` freezes the battery of the `ecms` Hamiltonian.
+/// `scratch` is reused between calls.
+/// None when no candidate is within the battery's voltage limit.
+#[allow(clippy::too_many_arguments)]
+pub fn pmp_choose(
+    v: &Vehicle,
+    opt: &OptimalParams,
+    model: BatteryModel,
+    step: &StepCandidates,
+    soc: f64,
+    lambda: f64,
+    soc_target: f64,
+    tie: Tie,
+    scratch: &mut Vec<(f64, f64)>,
+) -> Option<PmpChoice> {
+    let hb = match model {
+        BatteryModel::Variable => HamiltonianBattery::at(&v.battery, soc),
+        BatteryModel::Constant => HamiltonianBattery::at(&v.battery, soc_target),
+    };
+    let actual = HamiltonianBattery::at(&v.battery, soc);
+    scratch.clear();
+    let mut h_min = f64::INFINITY;
+    let b = &v.battery;
+    for c in &step.candidates {
+        let sdot = hb.soc_rate(c.power_battery);
+        let sdot_actual = match model {
+            BatteryModel::Variable => sdot,
+            BatteryModel::Constant => actual.soc_rate(c.power_battery),
+        };
+        // The SOC window is a hard state constraint: a control that would carry SOC out of
+        // [soc_min, soc_max] (further out, once outside) is not admitted.
+        let next = soc + sdot_actual * step.dt_s;
+        let leaves =
+            (next < b.soc_min && sdot_actual < 0.0) || (next > b.soc_max && sdot_actual > 0.0);
+        let feasible = sdot.is_finite() && sdot_actual.is_finite() && !leaves;
+        let h = if feasible {
+            pmp_hamiltonian(c.fuel_rate, lambda, sdot, 0.0)
+        } else {
+            f64::INFINITY
+        };
+        h_min = h_min.min(h);
+        scratch.push((h, sdot));
+    }
+    if !h_min.is_finite() {
+        // Nothing keeps SOC in the window (a design too weak for the cycle): admit every
+        // candidate within the voltage limit rather than none.
+        scratch.clear();
+        for c in &step.candidates {
+            let sdot = hb.soc_rate(c.power_battery);
+            let ok = sdot.is_finite() && actual.soc_rate(c.power_battery).is_finite();
+            let h = if ok {
+                pmp_hamiltonian(c.fuel_rate, lambda, sdot, 0.0)
+            } else {
+                f64::INFINITY
+            };
+            h_min = h_min.min(h);
+            scratch.push((h, sdot));
+        }
+        if !h_min.is_finite() {
+            return None;
+        }
+    }
+    let band = h_min + tie.band_kg_s;
+    let toward_up = soc < tie.soc;
+    let mut best: Option<(usize, f64, f64)> = None;
+    for (i, &(h, sdot)) in scratch.iter().enumerate() {
+        if h > band {
+            continue;
+        }
+        let better = match best {
+            None => true,
+            Some((_, _, s_best)) => {
+                if toward_up {
+                    sdot > s_best
+                } else {
+                    sdot < s_best
+                }
+            }
+        };
+        if better {
+            best = Some((i, h, sdot));
+        }
+    }
+    best.map(|(index, h, _)| PmpChoice {
+        index,
+        hamiltonian: h + pmp_soc_penalty(&v.battery, opt, soc),
+    })
+}
+
+/// The result of marching one co-state probe over a range of steps.
+#[derive(Debug, Clone, Copy)]
+pub struct March {
+    pub soc_final: f64,
+    pub fuel_kg: f64,
+    /// Candidate evaluations spent.
+    pub evaluations: u64,
+    /// First step with no usable candidate, if any.
+    pub stuck_at: Option<usize>,
+}
+
+/// Marches steps `range` from `soc0` with λ(start) = `lambda0`, exactly as the simulation will.
+#[allow(clippy::too_many_arguments)]
+pub fn pmp_march(
+    v: &Vehicle,
+    opt: &OptimalParams,
+    model: BatteryModel,
+    table: &CycleCandidates,
+    range: std::ops::Range<usize>,
+    soc0: f64,
+    lambda0: f64,
+    soc_target: f64,
+    tie: Tie,
+) -> March {
+    let mut soc = soc0;
+    let mut lambda = lambda0;
+    let mut fuel = 0.0;
+    let mut evals = 0u64;
+    let mut scratch = Vec::with_capacity(1024);
+    for k in range {
+        let st = &table.steps[k];
+        evals += st.candidates.len() as u64;
+        let Some(ch) = pmp_choose(
+            v,
+            opt,
+            model,
+            st,
+            soc,
+            lambda,
+            soc_target,
+            tie,
+            &mut scratch,
+        ) else {
+            return March {
+                soc_final: soc,
+                fuel_kg: fuel,
+                evaluations: evals,
+                stuck_at: Some(k),
+            };
+        };
+        let c = &st.candidates[ch.index];
+        fuel += c.fuel_rate * st.dt_s;
+        if model == BatteryModel::Variable {
+            lambda += st.dt_s * pmp_costate_rate(&v.battery, opt, soc, lambda, c.power_battery);
+        }
+        let i = battery_current(&v.battery, soc, c.power_battery);
+        soc += st.dt_s * (-i / v.battery.capacity_c);
+    }
+    March {
+        soc_final: soc,
+        fuel_kg: fuel,
+        evaluations: evals,
+        stuck_at: None,
+    }
+}
+
+/// What shooting found.
+#[derive(Debug, Clone)]
+pub struct Shot {
+    pub lambda0: f64,
+    /// How ties are broken (see [`pmp_choose`]).
+    pub tie: Tie,
+    pub iterations: u32,
+    pub converged: bool,
+    pub soc_final: f64,
+    pub fuel_kg: f64,
+    pub evaluations: u64,
+    pub reason: Option<String>,
+}
+
+/// Energy-equivalent first guess of λ(0), kg: the fuel that would store one unit of SOC at 30 %
+/// overall efficiency, negative.
+pub fn pmp_lambda_guess(v: &Vehicle, soc: f64) -> f64 {
+    -battery_ocv(&v.battery, soc) * v.battery.capacity_c / (0.3 * v.engine.lhv_j_per_kg)
+}
+
+/// Finds λ(0) such that SOC at the end of `range` is within the tolerance of `soc_target`.
+#[allow(clippy::too_many_arguments)]
+pub fn pmp_shoot(
+    v: &Vehicle,
+    opt: &OptimalParams,
+    model: BatteryModel,
+    table: &CycleCandidates,
+    range: std::ops::Range<usize>,
+    soc0: f64,
+    soc_target: f64,
+) -> Shot {
+    let tol = opt.soc_tolerance;
+    let mut iterations = 0u32;
+    let mut evaluations = 0u64;
+    let mut best: Option<(f64, March)> = None;
+    let eval = |lambda: f64,
+                iterations: &mut u32,
+                evaluations: &mut u64,
+                best: &mut Option<(f64, March)>| {
+        let m = pmp_march(
+            v,
+            opt,
+            model,
+            table,
+            range.clone(),
+            soc0,
+            lambda,
+            soc_target,
+            Tie {
+                soc: soc_target,
+                band_kg_s: opt.tie_kg_s,
+            },
+        );
+        *iterations += 1;
+        *evaluations += m.evaluations;
+        let f = m.soc_final - soc_target;
+        let keep = match best {
+            None => true,
+            Some((_, b)) => f.abs() < (b.soc_final - soc_target).abs(),
+        };
+        if keep {
+            *best = Some((lambda, m));
+        }
+        (f, m)
+    };
+    let finish =
+        |best: Option<(f64, March)>, iterations, evaluations, converged, reason: Option<String>| {
+            let (lambda0, m) = best.expect("at least one probe");
+            Shot {
+                lambda0,
+                tie: Tie {
+                    soc: soc_target,
+                    band_kg_s: opt.tie_kg_s,
+                },
+                iterations,
+                converged,
+                soc_final: m.soc_final,
+                fuel_kg: m.fuel_kg,
+                evaluations,
+                reason,
+            }
+        };
+
+    let guess = pmp_lambda_guess(v, soc0);
+    let scale = guess.abs().max(1e-6);
+    let (f0, m0) = eval(guess, &mut iterations, &mut evaluations, &mut best);
+    if let Some(k) = m0.stuck_at {
+        let reason = format!("no admissible control at step {k} (battery voltage limit)");
+        return finish(best, iterations, evaluations, false, Some(reason));
+    }
+    if f0.abs() <= tol {
+        return finish(best, iterations, evaluations, true, None);
+    }
+    // f(λ) = SOC(t_f) − target falls as λ rises (a cheaper battery is drawn more).
+    let (mut lo, mut f_lo, mut hi, mut f_hi);
+    let mut step = 0.5 * scale;
+    if f0 > 0.0 {
+        lo = guess;
+        f_lo = f0;
+        loop {
+            let l = guess + step;
+            let (f, _) = eval(l, &mut iterations, &mut evaluations, &mut best);
+            if f.abs() <= tol {
+                return finish(best, iterations, evaluations, true, None);
+            }
+            if f < 0.0 {
+                hi = l;
+                f_hi = f;
+                break;
+            }
+            lo = l;
+            f_lo = f;
+            step *= 2.0;
+            if step > 64.0 * scale || iterations >= opt.max_iterations {
+                let reason = format!(
+                    "cannot be made charge-sustaining: SOC(t_f) − SOC(0) stays at +{f:.4} or more even at λ0 = {l:.4} kg (the battery is barely used)"
+                );
+                return finish(best, iterations, evaluations, false, Some(reason));
+            }
+        }
+    } else {
+        hi = guess;
+        f_hi = f0;
+        loop {
+            let l = guess - step;
+            let (f, _) = eval(l, &mut iterations, &mut evaluations, &mut best);
+            if f.abs() <= tol {
+                return finish(best, iterations, evaluations, true, None);
+            }
+            if f > 0.0 {
+                lo = l;
+                f_lo = f;
+                break;
+            }
+            hi = l;
+            f_hi = f;
+            step *= 2.0;
+            if step > 64.0 * scale || iterations >= opt.max_iterations {
+                let reason = format!(
+                    "cannot be made charge-sustaining: SOC(t_f) − SOC(0) stays at {f:.4} or less even at λ0 = {l:.4} kg (the engine and ISA cannot recharge the battery on this cycle)"
+                );
+                return finish(best, iterations, evaluations, false, Some(reason));
+            }
+        }
+    }
+    // Illinois false position on [lo, hi], f(lo) > 0 > f(hi), with bisection every third step
+    // and whenever the secant leaves the bracket.
+    let mut side = 0i8;
+    let mut n = 0u32;
+    while iterations < opt.max_iterations {
+        n += 1;
+        let secant = hi - f_hi * (hi - lo) / (f_hi - f_lo);
+        let inside = secant > lo.min(hi) && secant < lo.max(hi);
+        let l = if inside && n % 3 != 0 {
+            secant
+        } else {
+            0.5 * (lo + hi)
+        };
+        // Narrower than a tie window (tie_kg_s over a SOC-rate difference): a jump.
+        if (hi - lo).abs() <= 1e-10 * scale {
+            break;
+        }
+        let (f, _) = eval(l, &mut iterations, &mut evaluations, &mut best);
+        if f.abs() <= tol {
+            return finish(best, iterations, evaluations, true, None);
+        }
+        if f > 0.0 {
+            lo = l;
+            f_lo = f;
+            if side == -1 {
+                f_hi *= 0.5;
+            }
+            side = -1;
+        } else {
+            hi = l;
+            f_hi = f;
+            if side == 1 {
+                f_lo *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    // SOC(t_f) jumps across the band at one λ0. Hold λ0 there: candidates of several steps are
+    // (nearly) tied, as on a singular arc. Apportion them by moving the SOC their ties are
+    // broken toward (SOC(t_f) rises with it), bisecting on that; if the tied steps cannot
+    // close the gap, widen the band of ε-minimisers of H step by step (each step then costs at
+    // most ε more than the minimum, so the fuel is within ε·t_f of it).
+    let lambda_star = if f_lo.abs() < f_hi.abs() { lo } else { hi };
+    let mut closest: Option<(Tie, March)> = None;
+    let mut band = opt.tie_kg_s.max(1e-12);
+    'bands: while band <= 1e-6 * (1.0 + 1e-9) {
+        let (mut t_lo, mut t_hi) = (soc_target - 0.5, soc_target + 0.5);
+        for _ in 0..24 {
+            if iterations >= opt.max_iterations {
+                break 'bands;
+            }
+            let tie = Tie {
+                soc: 0.5 * (t_lo + t_hi),
+                band_kg_s: band,
+            };
+            let m = pmp_march(
+                v,
+                opt,
+                model,
+                table,
+                range.clone(),
+                soc0,
+                lambda_star,
+                soc_target,
+                tie,
+            );
+            iterations += 1;
+            evaluations += m.evaluations;
+            let f = m.soc_final - soc_target;
+            if closest
+                .as_ref()
+                .is_none_or(|(_, c)| f.abs() < (c.soc_final - soc_target).abs())
+            {
+                closest = Some((tie, m));
+            }
+            if f.abs() <= tol {
+                return Shot {
+                    lambda0: lambda_star,
+                    tie,
+                    iterations,
+                    converged: true,
+                    soc_final: m.soc_final,
+                    fuel_kg: m.fuel_kg,
+                    evaluations,
+                    reason: None,
+                };
+            }
+            if f > 0.0 {
+                t_hi = tie.soc;
+            } else {
+                t_lo = tie.soc;
+            }
+        }
+        band *= 10.0;
+    }
+    if let Some((tie, m)) = closest {
+        let better = best.as_ref().is_none_or(|(_, b)| {
+            (m.soc_final - soc_target).abs() < (b.soc_final - soc_target).abs()
+        });
+        if better {
+            let reason = format!(
+                "shooting did not reach |SOC(t_f) − SOC(0)| ≤ {tol}: closest {:+.4} at λ0 = {lambda_star:.6} kg after {iterations} simulations (SOC(t_f) jumps across the band there)",
+                m.soc_final - soc_target
+            );
+            return Shot {
+                lambda0: lambda_star,
+                tie,
+                iterations,
+                converged: false,
+                soc_final: m.soc_final,
+                fuel_kg: m.fuel_kg,
+                evaluations,
+                reason: Some(reason),
+            };
+        }
+    }
+    let b = best
+        .as_ref()
+        .map(|(l, m)| (*l, m.soc_final - soc_target))
+        .unwrap();
+    let reason = format!(
+        "shooting did not reach |SOC(t_f) − SOC(0)| ≤ {tol}: closest {:+.4} at λ0 = {:.6} kg after {iterations} simulations (SOC(t_f) jumps across the band between λ0 = {lo:.6} and {hi:.6})",
+        b.1, b.0
+    );
+    finish(best, iterations, evaluations, false, Some(reason))
+}
+
+/// Time the design cannot follow the cycle, s, and the first such step.
+pub fn unmet_time(table: &CycleCandidates, range: std::ops::Range<usize>) -> (f64, Option<usize>) {
+    let mut t = 0.0;
+    let mut first = None;
+    for k in range {
+        let s = &table.steps[k];
+        if s.unmet_nm > UNMET_TOL_NM {
+            t += s.dt_s;
+            first.get_or_insert(k);
+        }
+    }
+    (t, first)
+}
+
+/// The `pmp` / `ecms` controller: shoots λ(0) in `reset`, then applies the minimum of H with the
+/// co-state marching along.
+pub struct Pmp {
+    pub opt: OptimalParams,
+    pub model: BatteryModel,
+    table: Option<Arc<CycleCandidates>>,
+    lambda: f64,
+    soc_target: f64,
+    tie: Tie,
+    report: ControllerReport,
+    scratch: Vec<(f64, f64)>,
+}
+
+impl Pmp {
+    pub fn new(opt: OptimalParams, model: BatteryModel) -> Pmp {
+        Pmp {
+            opt,
+            model,
+            table: None,
+            lambda: 0.0,
+            soc_target: 0.0,
+            tie: Tie {
+                soc: 0.0,
+                band_kg_s: 0.0,
+            },
+            report: ControllerReport::default(),
+            scratch: Vec::new(),
+        }
+    }
+}
+
+/// Combines the shooting verdict with the cycle-following verdict into a report.
+pub fn shot_report(
+    shot: &Shot,
+    table: &CycleCandidates,
+    range: std::ops::Range<usize>,
+    cycle: &Cycle,
+) -> ControllerReport {
+    let (unmet_s, first) = unmet_time(table, range);
+    let mut reason = shot.reason.clone();
+    if let Some(k) = first {
+        let t = cycle.time_s[k + 1];
+        let follow = format!("cannot follow the cycle: {unmet_s:.0} s of demand beyond the engine and ISA (first at t = {t:.0} s)");
+        reason = Some(match reason {
+            Some(r) => format!("{follow}; {r}"),
+            None => follow,
+        });
+    }
+    ControllerReport {
+        lambda0: Some(shot.lambda0),
+        shooting_iterations: Some(shot.iterations),
+        converged: Some(shot.converged),
+        infeasible_reason: reason,
+        dp_soc_grid: None,
+        candidate_evaluations: shot.evaluations,
+        windows: None,
+    }
+}
+
+impl Controller for Pmp {
+    fn name(&self) -> &'static str {
+        match self.model {
+            BatteryModel::Variable => "pmp",
+            BatteryModel::Constant => "ecms",
+        }
+    }
+
+    fn reset(&mut self, v: &Vehicle, cycle: &Cycle) {
+        let table = Arc::new(cycle_candidates(
+            v,
+            cycle,
+            self.opt.ratios,
+            self.opt.torques,
+        ));
+        let n = table.steps.len();
+        self.soc_target = v.battery.soc_initial;
+        let shot = pmp_shoot(
+            v,
+            &self.opt,
+            self.model,
+            &table,
+            0..n,
+            self.soc_target,
+            self.soc_target,
+        );
+        self.report = shot_report(&shot, &table, 0..n, cycle);
+        self.lambda = shot.lambda0;
+        self.tie = shot.tie;
+        self.table = Some(table);
+    }
+
+    fn decide(&mut self, v: &Vehicle, step: usize, _d: &Demand, soc: f64) -> Choice {
+        let table = self.table.as_ref().expect("reset before decide").clone();
+        let st = &table.steps[step];
+        self.report.candidate_evaluations += st.candidates.len() as u64;
+        let lambda = self.lambda;
+        match pmp_choose(
+            v,
+            &self.opt,
+            self.model,
+            st,
+            soc,
+            lambda,
+            self.soc_target,
+            self.tie,
+            &mut self.scratch,
+        ) {
+            Some(ch) => {
+                let c = st.candidates[ch.index];
+                if self.model == BatteryModel::Variable {
+                    self.lambda += st.dt_s
+                        * pmp_costate_rate(&v.battery, &self.opt, soc, lambda, c.power_battery);
+                }
+                Choice {
+                    decision: c.decision,
+                    mode: if c.decision.engine_on {
+                        "engine-on"
+                    } else {
+                        "engine-off"
+                    },
+                    costate: lambda,
+                    hamiltonian: ch.hamiltonian,
+                }
+            }
+            None => {
+                // No candidate within the voltage limit: fall back to the least battery draw.
+                let c = st
+                    .candidates
+                    .iter()
+                    .min_by(|a, b| a.power_battery.total_cmp(&b.power_battery))
+                    .copied()
+                    .unwrap_or(super::candidates::Candidate {
+                        decision: super::candidates::key_off_decision(v),
+                        fuel_rate: 0.0,
+                        power_battery: 0.0,
+                    });
+                Choice {
+                    decision: c.decision,
+                    mode: "no-admissible",
+                    costate: lambda,
+                    hamiltonian: f64::NAN,
+                }
+            }
+        }
+    }
+
+    fn report(&self) -> ControllerReport {
+        self.report.clone()
+    }
+}
