@@ -436,7 +436,7 @@ pub fn pmp_shoot(
         n += 1;
         let secant = hi - f_hi * (hi - lo) / (f_hi - f_lo);
         let inside = secant > lo.min(hi) && secant < lo.max(hi);
-        let l = if inside && n % 3 != 0 {
+        let l = if inside && !n.is_multiple_of(3) {
             secant
         } else {
             0.5 * (lo + hi)

@@ -112,7 +112,7 @@ pub fn sliding_lambda(s: &SlidingInputs) -> f64 {
     );
     let a = (u * u - 4.0 * r * p / eta).sqrt();
     let inner = r * (eta * eta * (p + s.friction_power_w) - p) / eta;
-    if !(inner > 0.0) || !a.is_finite() {
+    if inner.is_nan() || inner <= 0.0 || !a.is_finite() {
         return f64::NAN;
     }
     -(a + 2.0 * inner.sqrt()) * q / (eta * s.engine_efficiency * s.lhv_j_per_kg)
