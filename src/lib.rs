@@ -8,6 +8,7 @@ pub mod control;
 pub mod cycle;
 pub mod design;
 pub mod error;
+pub mod evaluate;
 pub mod model;
 pub mod sim;
 pub mod trace;

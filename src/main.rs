@@ -48,6 +48,30 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Measure the evaluation speed: random sizings on the given cycles under an optimal
+    /// controller; reports designs per second and Hamiltonian-candidate evaluations per second.
+    Bench {
+        /// Where to evaluate (only the CPU reference path exists so far).
+        #[arg(long, value_enum, default_value = "cpu")]
+        backend: Backend,
+        /// Number of random sizings (engine 1.0–3.2 L, ISA 5–60 kW, 1–10 strings, final drive 3.2–4.4).
+        #[arg(long, default_value_t = 64)]
+        designs: usize,
+        /// Cycles, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "udds,hwfet")]
+        cycles: Vec<String>,
+        /// Controller to evaluate each design under.
+        #[arg(long, default_value = "pmp")]
+        controller: String,
+        /// Seed of the random sizings.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[command(flatten)]
+        optimal: OptimalArgs,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Simulate one design on one drive cycle under one controller.
     Simulate {
         /// Design file (TOML); every key is optional over the baseline.
@@ -68,6 +92,13 @@ enum Command {
         #[arg(long)]
         trace: Option<PathBuf>,
     },
+}
+
+/// Where designs are evaluated.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum Backend {
+    /// The CPU reference path (rayon over designs).
+    Cpu,
 }
 
 /// Settings of the optimal controllers (pmp, ecms, dp, pmp-window).
@@ -128,6 +159,23 @@ fn run(cli: Cli) -> Result<()> {
             json,
             trace,
         } => cmd_simulate(&design, &cycle, &controller, &optimal.params(), json, trace),
+        Command::Bench {
+            backend,
+            designs,
+            cycles,
+            controller,
+            seed,
+            optimal,
+            json,
+        } => cmd_bench(
+            backend,
+            designs,
+            &cycles,
+            &controller,
+            seed,
+            &optimal.params(),
+            json,
+        ),
         Command::Sliding {
             design,
             speed_mph,
@@ -295,6 +343,78 @@ fn cmd_sliding(design: &std::path::Path, speeds: &[f64], ratio: f64, json: bool)
             r.fuel_saving_pct,
             r.note.as_deref().unwrap_or("")
         );
+    }
+    Ok(())
+}
+
+fn cmd_bench(
+    backend: Backend,
+    n: usize,
+    cycle_names: &[String],
+    controller: &str,
+    seed: u64,
+    opt: &hevx::control::OptimalParams,
+    json: bool,
+) -> Result<()> {
+    if n == 0 {
+        anyhow::bail!("--designs: value 0: need at least one design");
+    }
+    let cycles = cycle_names
+        .iter()
+        .map(|c| cycle::resolve(c))
+        .collect::<hevx::Result<Vec<_>>>()?;
+    let designs = hevx::evaluate::random_designs(n, seed, &hevx::evaluate::DesignRanges::default());
+    let t0 = std::time::Instant::now();
+    let records = hevx::evaluate::evaluate_designs(&designs, &cycles, controller, opt)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let evals: u64 = records.iter().map(|r| r.candidate_evaluations).sum();
+    let feasible = (0..n)
+        .filter(|&i| {
+            records
+                .iter()
+                .filter(|r| r.design_id == i)
+                .all(|r| r.feasible)
+        })
+        .count();
+    let out = serde_json::json!({
+        "backend": format!("{backend:?}").to_lowercase(),
+        "adapter": format!("CPU reference, {} rayon threads", rayon::current_num_threads()),
+        "controller": controller,
+        "cycles": cycle_names,
+        "designs": n,
+        "seed": seed,
+        "ratios": opt.ratios,
+        "torques": opt.torques,
+        "wall_s": wall,
+        "designs_per_s": n as f64 / wall,
+        "candidate_evaluations": evals,
+        "candidate_evaluations_per_s": evals as f64 / wall,
+        "feasible_designs": feasible,
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "backend                      {}",
+            out["backend"].as_str().unwrap_or("")
+        );
+        println!(
+            "adapter                      {}",
+            out["adapter"].as_str().unwrap_or("")
+        );
+        println!("controller                   {controller}");
+        println!("cycles                       {}", cycle_names.join(","));
+        println!(
+            "designs                      {n} (seed {seed}; {feasible} feasible on every cycle)"
+        );
+        println!(
+            "grid                         {} ratios x {} torques",
+            opt.ratios, opt.torques
+        );
+        println!("wall_s                       {wall:.2}");
+        println!("designs_per_s                {:.2}", n as f64 / wall);
+        println!("candidate_evaluations        {evals}");
+        println!("candidate_evaluations_per_s  {:.3e}", evals as f64 / wall);
     }
     Ok(())
 }

@@ -277,3 +277,33 @@ fn pmp_window_returns_to_soc0_at_each_window_end() {
         );
     }
 }
+
+#[test]
+fn bulk_evaluation_equals_one_by_one() {
+    use hevx::evaluate::{evaluate_designs, random_designs, DesignRanges};
+    let designs = random_designs(6, 11, &DesignRanges::default());
+    let cycles = vec![
+        cycle::built_in("nycc").unwrap(),
+        cycle::built_in("hwfet").unwrap(),
+    ];
+    let opt = OptimalParams::default();
+    let recs = evaluate_designs(&designs, &cycles, "pmp", &opt).unwrap();
+    assert_eq!(recs.len(), 12);
+    for r in &recs {
+        let s = run(
+            &designs[r.design_id],
+            &cycles.iter().find(|c| c.name == r.cycle).unwrap().clone(),
+            "pmp",
+            &opt,
+        );
+        assert_eq!(r.fuel_kg, s.fuel_kg, "{}", r.design);
+        assert_eq!(r.soc_final, s.soc_final);
+        assert_eq!(r.lambda0, s.control.lambda0);
+        assert_eq!(r.feasible, r.infeasible_reason.is_none());
+        if s.control.converged == Some(false) || s.unmet_demand_s > 0.0 {
+            assert!(!r.feasible, "{r:?}");
+        }
+    }
+    // An unknown controller is rejected before any work.
+    assert!(evaluate_designs(&designs, &cycles, "magic", &opt).is_err());
+}

@@ -1,0 +1,200 @@
+//! Many designs on many cycles: the CPU path of a sweep. Designs are evaluated in parallel
+//! (rayon, one design per task, its cycles in turn), each under its own controller instance, and
+//! every (design, cycle) gives one [`EvalRecord`].
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::control::{self, OptimalParams};
+use crate::cycle::Cycle;
+use crate::design::Design;
+use crate::error::Result;
+use crate::model::Vehicle;
+use crate::sim::simulate;
+
+/// The result of one design on one cycle.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct EvalRecord {
+    /// Index of the design in the input list.
+    pub design_id: usize,
+    pub design: String,
+    pub cycle: String,
+    pub controller: String,
+    pub mass_kg: f64,
+    pub fuel_kg: f64,
+    pub mpg: Option<f64>,
+    pub l_per_100km: f64,
+    pub soc_final: f64,
+    pub delta_e_over_fuel: f64,
+    pub lambda0: Option<f64>,
+    pub shooting_iterations: Option<u32>,
+    pub converged: Option<bool>,
+    pub unmet_demand_s: f64,
+    /// The design follows the cycle, is charge-sustaining (its optimal controller converged, or
+    /// |ΔE/E_fuel| ≤ 1 % for a heuristic) and broke no hard limit.
+    pub feasible: bool,
+    pub infeasible_reason: Option<String>,
+    /// Hamiltonian-candidate evaluations spent (planning and the final pass).
+    pub candidate_evaluations: u64,
+}
+
+/// Evaluates every design on every cycle under `controller`.
+pub fn evaluate_designs(
+    designs: &[Design],
+    cycles: &[Cycle],
+    controller: &str,
+    opt: &OptimalParams,
+) -> Result<Vec<EvalRecord>> {
+    // Reject a bad controller name or settings once, before any work.
+    if let Some(d) = designs.first() {
+        control::build_with(controller, d, opt)?;
+    }
+    let per_design: Vec<Result<Vec<EvalRecord>>> = designs
+        .par_iter()
+        .enumerate()
+        .map(|(id, d)| {
+            let v = Vehicle::new(d);
+            cycles
+                .iter()
+                .map(|c| {
+                    let mut ctrl = control::build_with(controller, d, opt)?;
+                    let s = simulate(&v, c, ctrl.as_mut(), false).summary;
+                    let mut reason = s.control.infeasible_reason.clone();
+                    let sustaining = match s.control.converged {
+                        Some(ok) => ok,
+                        None => s.charge_sustaining,
+                    };
+                    if reason.is_none() && !sustaining {
+                        reason = Some(format!(
+                            "not charge-sustaining: ΔE/E_fuel = {:+.4} (limit ±{})",
+                            s.delta_e_over_fuel,
+                            crate::sim::CHARGE_SUSTAINING_TOL
+                        ));
+                    }
+                    if reason.is_none() && s.unmet_demand_s > 0.0 {
+                        reason = Some(format!(
+                            "cannot follow the cycle: {:.0} s of unmet demand",
+                            s.unmet_demand_s
+                        ));
+                    }
+                    if reason.is_none() && s.infeasible_steps > 0 {
+                        reason = Some(format!("{} steps broke a hard limit", s.infeasible_steps));
+                    }
+                    Ok(EvalRecord {
+                        design_id: id,
+                        design: s.design.clone(),
+                        cycle: s.cycle.clone(),
+                        controller: s.controller.clone(),
+                        mass_kg: s.mass_kg,
+                        fuel_kg: s.fuel_kg,
+                        mpg: s.mpg,
+                        l_per_100km: s.l_per_100km,
+                        soc_final: s.soc_final,
+                        delta_e_over_fuel: s.delta_e_over_fuel,
+                        lambda0: s.control.lambda0,
+                        shooting_iterations: s.control.shooting_iterations,
+                        converged: s.control.converged,
+                        unmet_demand_s: s.unmet_demand_s,
+                        feasible: reason.is_none(),
+                        infeasible_reason: reason,
+                        candidate_evaluations: s.control.candidate_evaluations,
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let mut out = Vec::with_capacity(designs.len() * cycles.len());
+    for r in per_design {
+        out.extend(r?);
+    }
+    Ok(out)
+}
+
+/// The ranges random sizings are drawn from (uniformly): the usual design variables of
+/// `MODEL.md` §1.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DesignRanges {
+    pub displacement_l: (f64, f64),
+    pub isa_peak_power_kw: (f64, f64),
+    pub battery_strings: (u32, u32),
+    pub final_drive_ratio: (f64, f64),
+}
+
+impl Default for DesignRanges {
+    fn default() -> Self {
+        DesignRanges {
+            displacement_l: (1.0, 3.2),
+            isa_peak_power_kw: (5.0, 60.0),
+            battery_strings: (1, 10),
+            final_drive_ratio: (3.2, 4.4),
+        }
+    }
+}
+
+/// SplitMix64: a small, well-mixed, seedable generator (no dependency, reproducible everywhere).
+#[derive(Debug, Clone)]
+pub struct SplitMix64(pub u64);
+
+impl SplitMix64 {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// `n` sizings of the baseline drawn uniformly from `ranges` with `seed`, named `random-<i>`.
+pub fn random_designs(n: usize, seed: u64, ranges: &DesignRanges) -> Vec<Design> {
+    let mut rng = SplitMix64(seed);
+    let mut uni = |(lo, hi): (f64, f64)| lo + (hi - lo) * rng.next_f64();
+    (0..n)
+        .map(|i| {
+            let mut d = Design::baseline();
+            d.name = Some(format!("random-{i}"));
+            d.engine.displacement_l = uni(ranges.displacement_l);
+            d.isa.peak_power_kw = uni(ranges.isa_peak_power_kw);
+            let (lo, hi) = ranges.battery_strings;
+            d.battery.strings =
+                lo + ((uni((0.0, 1.0)) * f64::from(hi - lo + 1)) as u32).min(hi - lo);
+            d.driveline.final_drive_ratio = uni(ranges.final_drive_ratio);
+            d
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splitmix_reference_values() {
+        // First outputs of SplitMix64 seeded with 0 (Vigna's reference implementation).
+        let mut r = SplitMix64(0);
+        assert_eq!(r.next_u64(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(r.next_u64(), 0x6E78_9E6A_A1B9_65F4);
+    }
+
+    #[test]
+    fn random_designs_stay_in_range_and_repeat_with_the_seed() {
+        let r = DesignRanges::default();
+        let a = random_designs(200, 7, &r);
+        assert_eq!(a, random_designs(200, 7, &r));
+        assert_ne!(a, random_designs(200, 8, &r));
+        for d in &a {
+            assert!((1.0..3.2).contains(&d.engine.displacement_l));
+            assert!((5.0..60.0).contains(&d.isa.peak_power_kw));
+            assert!((1..=10).contains(&d.battery.strings));
+            assert!((3.2..4.4).contains(&d.driveline.final_drive_ratio));
+        }
+        let strings: std::collections::BTreeSet<u32> =
+            a.iter().map(|d| d.battery.strings).collect();
+        assert_eq!(strings.len(), 10, "every string count drawn: {strings:?}");
+    }
+}
