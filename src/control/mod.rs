@@ -10,6 +10,7 @@ pub mod dp;
 pub mod engine_only;
 pub mod pmp;
 pub mod rules;
+pub mod shooting;
 pub mod sliding;
 pub mod window;
 

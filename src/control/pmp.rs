@@ -26,6 +26,7 @@
 use std::sync::Arc;
 
 use super::candidates::{cycle_candidates, CycleCandidates, StepCandidates};
+use super::shooting::Shooter;
 use super::{Choice, Controller, ControllerReport, OptimalParams};
 use crate::cycle::Cycle;
 use crate::model::battery::{
@@ -303,7 +304,8 @@ pub fn pmp_lambda_guess(v: &Vehicle, soc: f64) -> f64 {
     -battery_ocv(&v.battery, soc) * v.battery.capacity_c / (0.3 * v.engine.lhv_j_per_kg)
 }
 
-/// Finds λ(0) such that SOC at the end of `range` is within the tolerance of `soc_target`.
+/// Finds λ(0) such that SOC at the end of `range` is within the tolerance of `soc_target`
+/// (the [`super::shooting::Shooter`] driven one probe at a time).
 #[allow(clippy::too_many_arguments)]
 pub fn pmp_shoot(
     v: &Vehicle,
@@ -314,14 +316,14 @@ pub fn pmp_shoot(
     soc0: f64,
     soc_target: f64,
 ) -> Shot {
-    let tol = opt.soc_tolerance;
-    let mut iterations = 0u32;
-    let mut evaluations = 0u64;
-    let mut best: Option<(f64, March)> = None;
-    let eval = |lambda: f64,
-                iterations: &mut u32,
-                evaluations: &mut u64,
-                best: &mut Option<(f64, March)>| {
+    let mut sh = Shooter::new(
+        pmp_lambda_guess(v, soc0),
+        soc_target,
+        opt.soc_tolerance,
+        opt.max_iterations,
+        opt.tie_kg_s,
+    );
+    while let Some(p) = sh.next_probe() {
         let m = pmp_march(
             v,
             opt,
@@ -329,230 +331,13 @@ pub fn pmp_shoot(
             table,
             range.clone(),
             soc0,
-            lambda,
+            p.lambda0,
             soc_target,
-            Tie {
-                soc: soc_target,
-                band_kg_s: opt.tie_kg_s,
-            },
+            p.tie,
         );
-        *iterations += 1;
-        *evaluations += m.evaluations;
-        let f = m.soc_final - soc_target;
-        let keep = match best {
-            None => true,
-            Some((_, b)) => f.abs() < (b.soc_final - soc_target).abs(),
-        };
-        if keep {
-            *best = Some((lambda, m));
-        }
-        (f, m)
-    };
-    let finish =
-        |best: Option<(f64, March)>, iterations, evaluations, converged, reason: Option<String>| {
-            let (lambda0, m) = best.expect("at least one probe");
-            Shot {
-                lambda0,
-                tie: Tie {
-                    soc: soc_target,
-                    band_kg_s: opt.tie_kg_s,
-                },
-                iterations,
-                converged,
-                soc_final: m.soc_final,
-                fuel_kg: m.fuel_kg,
-                evaluations,
-                reason,
-            }
-        };
-
-    let guess = pmp_lambda_guess(v, soc0);
-    let scale = guess.abs().max(1e-6);
-    let (f0, m0) = eval(guess, &mut iterations, &mut evaluations, &mut best);
-    if let Some(k) = m0.stuck_at {
-        let reason = format!("no admissible control at step {k} (battery voltage limit)");
-        return finish(best, iterations, evaluations, false, Some(reason));
+        sh.feed(m);
     }
-    if f0.abs() <= tol {
-        return finish(best, iterations, evaluations, true, None);
-    }
-    // f(λ) = SOC(t_f) − target falls as λ rises (a cheaper battery is drawn more).
-    let (mut lo, mut f_lo, mut hi, mut f_hi);
-    let mut step = 0.5 * scale;
-    if f0 > 0.0 {
-        lo = guess;
-        f_lo = f0;
-        loop {
-            let l = guess + step;
-            let (f, _) = eval(l, &mut iterations, &mut evaluations, &mut best);
-            if f.abs() <= tol {
-                return finish(best, iterations, evaluations, true, None);
-            }
-            if f < 0.0 {
-                hi = l;
-                f_hi = f;
-                break;
-            }
-            lo = l;
-            f_lo = f;
-            step *= 2.0;
-            if step > 64.0 * scale || iterations >= opt.max_iterations {
-                let reason = format!(
-                    "cannot be made charge-sustaining: SOC(t_f) − SOC(0) stays at +{f:.4} or more even at λ0 = {l:.4} kg (the battery is barely used)"
-                );
-                return finish(best, iterations, evaluations, false, Some(reason));
-            }
-        }
-    } else {
-        hi = guess;
-        f_hi = f0;
-        loop {
-            let l = guess - step;
-            let (f, _) = eval(l, &mut iterations, &mut evaluations, &mut best);
-            if f.abs() <= tol {
-                return finish(best, iterations, evaluations, true, None);
-            }
-            if f > 0.0 {
-                lo = l;
-                f_lo = f;
-                break;
-            }
-            hi = l;
-            f_hi = f;
-            step *= 2.0;
-            if step > 64.0 * scale || iterations >= opt.max_iterations {
-                let reason = format!(
-                    "cannot be made charge-sustaining: SOC(t_f) − SOC(0) stays at {f:.4} or less even at λ0 = {l:.4} kg (the engine and ISA cannot recharge the battery on this cycle)"
-                );
-                return finish(best, iterations, evaluations, false, Some(reason));
-            }
-        }
-    }
-    // Illinois false position on [lo, hi], f(lo) > 0 > f(hi), with bisection every third step
-    // and whenever the secant leaves the bracket.
-    let mut side = 0i8;
-    let mut n = 0u32;
-    while iterations < opt.max_iterations {
-        n += 1;
-        let secant = hi - f_hi * (hi - lo) / (f_hi - f_lo);
-        let inside = secant > lo.min(hi) && secant < lo.max(hi);
-        let l = if inside && !n.is_multiple_of(3) {
-            secant
-        } else {
-            0.5 * (lo + hi)
-        };
-        // Narrower than a tie window (tie_kg_s over a SOC-rate difference): a jump.
-        if (hi - lo).abs() <= 1e-10 * scale {
-            break;
-        }
-        let (f, _) = eval(l, &mut iterations, &mut evaluations, &mut best);
-        if f.abs() <= tol {
-            return finish(best, iterations, evaluations, true, None);
-        }
-        if f > 0.0 {
-            lo = l;
-            f_lo = f;
-            if side == -1 {
-                f_hi *= 0.5;
-            }
-            side = -1;
-        } else {
-            hi = l;
-            f_hi = f;
-            if side == 1 {
-                f_lo *= 0.5;
-            }
-            side = 1;
-        }
-    }
-    // SOC(t_f) jumps across the band at one λ0. Hold λ0 there: candidates of several steps are
-    // (nearly) tied, as on a singular arc. Apportion them by moving the SOC their ties are
-    // broken toward (SOC(t_f) rises with it), bisecting on that; if the tied steps cannot
-    // close the gap, widen the band of ε-minimisers of H step by step (each step then costs at
-    // most ε more than the minimum, so the fuel is within ε·t_f of it).
-    let lambda_star = if f_lo.abs() < f_hi.abs() { lo } else { hi };
-    let mut closest: Option<(Tie, March)> = None;
-    let mut band = opt.tie_kg_s.max(1e-12);
-    'bands: while band <= 1e-6 * (1.0 + 1e-9) {
-        let (mut t_lo, mut t_hi) = (soc_target - 0.5, soc_target + 0.5);
-        for _ in 0..24 {
-            if iterations >= opt.max_iterations {
-                break 'bands;
-            }
-            let tie = Tie {
-                soc: 0.5 * (t_lo + t_hi),
-                band_kg_s: band,
-            };
-            let m = pmp_march(
-                v,
-                opt,
-                model,
-                table,
-                range.clone(),
-                soc0,
-                lambda_star,
-                soc_target,
-                tie,
-            );
-            iterations += 1;
-            evaluations += m.evaluations;
-            let f = m.soc_final - soc_target;
-            if closest
-                .as_ref()
-                .is_none_or(|(_, c)| f.abs() < (c.soc_final - soc_target).abs())
-            {
-                closest = Some((tie, m));
-            }
-            if f.abs() <= tol {
-                return Shot {
-                    lambda0: lambda_star,
-                    tie,
-                    iterations,
-                    converged: true,
-                    soc_final: m.soc_final,
-                    fuel_kg: m.fuel_kg,
-                    evaluations,
-                    reason: None,
-                };
-            }
-            if f > 0.0 {
-                t_hi = tie.soc;
-            } else {
-                t_lo = tie.soc;
-            }
-        }
-        band *= 10.0;
-    }
-    if let Some((tie, m)) = closest {
-        let better = best.as_ref().is_none_or(|(_, b)| {
-            (m.soc_final - soc_target).abs() < (b.soc_final - soc_target).abs()
-        });
-        if better {
-            let reason = format!(
-                "shooting did not reach |SOC(t_f) − SOC(0)| ≤ {tol}: closest {:+.4} at λ0 = {lambda_star:.6} kg after {iterations} simulations (SOC(t_f) jumps across the band there)",
-                m.soc_final - soc_target
-            );
-            return Shot {
-                lambda0: lambda_star,
-                tie,
-                iterations,
-                converged: false,
-                soc_final: m.soc_final,
-                fuel_kg: m.fuel_kg,
-                evaluations,
-                reason: Some(reason),
-            };
-        }
-    }
-    let b = best
-        .as_ref()
-        .map(|(l, m)| (*l, m.soc_final - soc_target))
-        .unwrap();
-    let reason = format!(
-        "shooting did not reach |SOC(t_f) − SOC(0)| ≤ {tol}: closest {:+.4} at λ0 = {:.6} kg after {iterations} simulations (SOC(t_f) jumps across the band between λ0 = {lo:.6} and {hi:.6})",
-        b.1, b.0
-    );
-    finish(best, iterations, evaluations, false, Some(reason))
+    sh.shot().expect("shooting ends with a result").clone()
 }
 
 /// Time the design cannot follow the cycle, s, and the first such step.

@@ -1,0 +1,401 @@
+//! Co-state shooting as a state machine: it proposes one probe (λ(0) and a tie rule) at a time
+//! and is fed the probe's final SOC. The CPU reference drives it with [`super::pmp::pmp_march`]
+//! one probe after another; the GPU sweep drives one machine per design and evaluates the
+//! probes of every design in one dispatch — so both backends shoot exactly alike.
+//!
+//! f(λ0) = SOC(t_f) − target falls as λ0 rises (a cheaper battery is drawn more). Phases:
+//! 1. the energy-equivalent guess; 2. a bracket grown geometrically from it; 3. Illinois false
+//!    position on the bracket, bisecting every third step and whenever the secant leaves it;
+//! 4. when the bracket has shrunk to a jump of f across the band (candidates of several steps
+//!    tied, as on a singular arc): λ0 held, bisection on the SOC that ties break toward, the
+//!    band of ε-minimisers of H widened tenfold up to 1e-6 kg/s if needed.
+
+use super::pmp::{March, Shot, Tie};
+
+/// One probe to evaluate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Probe {
+    pub lambda0: f64,
+    pub tie: Tie,
+}
+
+#[derive(Debug, Clone)]
+enum Phase {
+    Start,
+    /// Growing the bracket upward (f > 0 so far) or downward (f < 0 so far).
+    Expand {
+        up: bool,
+        step: f64,
+        edge: f64,
+        f_edge: f64,
+    },
+    Illinois {
+        lo: f64,
+        f_lo: f64,
+        hi: f64,
+        f_hi: f64,
+        side: i8,
+        n: u32,
+    },
+    Tie {
+        lambda_star: f64,
+        band: f64,
+        t_lo: f64,
+        t_hi: f64,
+        count: u32,
+        lo: f64,
+        hi: f64,
+    },
+    Done,
+}
+
+/// The shooting of one design.
+#[derive(Debug, Clone)]
+pub struct Shooter {
+    target: f64,
+    tol: f64,
+    max_iterations: u32,
+    guess: f64,
+    scale: f64,
+    tie_band: f64,
+    phase: Phase,
+    pending: Option<Probe>,
+    iterations: u32,
+    evaluations: u64,
+    best: Option<(Probe, March)>,
+    closest_tie: Option<(Probe, March)>,
+    result: Option<Shot>,
+}
+
+/// Widest band of ε-minimisers the tie phase tries, kg/s.
+pub const MAX_TIE_BAND_KG_S: f64 = 1e-6;
+/// Tie-SOC bisections per band.
+const TIE_STEPS_PER_BAND: u32 = 24;
+
+impl Shooter {
+    /// A shooting toward `target` starting from `guess` (see `pmp_lambda_guess`).
+    pub fn new(guess: f64, target: f64, tol: f64, max_iterations: u32, tie_band: f64) -> Shooter {
+        Shooter {
+            target,
+            tol,
+            max_iterations,
+            guess,
+            scale: guess.abs().max(1e-6),
+            tie_band,
+            phase: Phase::Start,
+            pending: None,
+            iterations: 0,
+            evaluations: 0,
+            best: None,
+            closest_tie: None,
+            result: None,
+        }
+    }
+
+    fn plain(&self, lambda0: f64) -> Probe {
+        Probe {
+            lambda0,
+            tie: Tie {
+                soc: self.target,
+                band_kg_s: self.tie_band,
+            },
+        }
+    }
+
+    /// The next probe to evaluate, or None when the shooting is over (see [`Shooter::shot`]).
+    pub fn next_probe(&mut self) -> Option<Probe> {
+        if self.result.is_some() {
+            return None;
+        }
+        if let Some(p) = self.pending {
+            return Some(p);
+        }
+        let probe = match self.phase.clone() {
+            Phase::Start => self.plain(self.guess),
+            Phase::Expand { up, step, .. } => {
+                let l = if up {
+                    self.guess + step
+                } else {
+                    self.guess - step
+                };
+                self.plain(l)
+            }
+            Phase::Illinois {
+                lo,
+                f_lo,
+                hi,
+                f_hi,
+                n,
+                side,
+            } => {
+                if self.iterations >= self.max_iterations {
+                    self.finish_bracket(lo, hi);
+                    return None;
+                }
+                if (hi - lo).abs() <= 1e-10 * self.scale {
+                    let lambda_star = if f_lo.abs() < f_hi.abs() { lo } else { hi };
+                    self.phase = Phase::Tie {
+                        lambda_star,
+                        band: self.tie_band.max(1e-12),
+                        t_lo: self.target - 0.5,
+                        t_hi: self.target + 0.5,
+                        count: 0,
+                        lo,
+                        hi,
+                    };
+                    return self.next_probe();
+                }
+                let n = n + 1;
+                self.phase = Phase::Illinois {
+                    lo,
+                    f_lo,
+                    hi,
+                    f_hi,
+                    side,
+                    n,
+                };
+                let secant = hi - f_hi * (hi - lo) / (f_hi - f_lo);
+                let inside = secant > lo.min(hi) && secant < lo.max(hi);
+                let l = if inside && !n.is_multiple_of(3) {
+                    secant
+                } else {
+                    0.5 * (lo + hi)
+                };
+                self.plain(l)
+            }
+            Phase::Tie {
+                lambda_star,
+                band,
+                t_lo,
+                t_hi,
+                count,
+                lo,
+                hi,
+            } => {
+                if self.iterations >= self.max_iterations || band > MAX_TIE_BAND_KG_S * (1.0 + 1e-9)
+                {
+                    self.finish_tie(lo, hi, lambda_star);
+                    return None;
+                }
+                if count >= TIE_STEPS_PER_BAND || t_hi - t_lo <= 1e-9 {
+                    self.phase = Phase::Tie {
+                        lambda_star,
+                        band: band * 10.0,
+                        t_lo: self.target - 0.5,
+                        t_hi: self.target + 0.5,
+                        count: 0,
+                        lo,
+                        hi,
+                    };
+                    return self.next_probe();
+                }
+                Probe {
+                    lambda0: lambda_star,
+                    tie: Tie {
+                        soc: 0.5 * (t_lo + t_hi),
+                        band_kg_s: band,
+                    },
+                }
+            }
+            Phase::Done => return None,
+        };
+        self.pending = Some(probe);
+        Some(probe)
+    }
+
+    /// Feeds the outcome of the probe last returned by [`Shooter::next_probe`].
+    pub fn feed(&mut self, m: March) {
+        let Some(p) = self.pending.take() else {
+            return;
+        };
+        self.iterations += 1;
+        self.evaluations += m.evaluations;
+        let f = m.soc_final - self.target;
+        let in_tie = matches!(self.phase, Phase::Tie { .. });
+        let slot = if in_tie {
+            &mut self.closest_tie
+        } else {
+            &mut self.best
+        };
+        if slot
+            .as_ref()
+            .is_none_or(|(_, b)| f.abs() < (b.soc_final - self.target).abs())
+        {
+            *slot = Some((p, m));
+        }
+        if let Some(k) = m.stuck_at {
+            let reason = format!("no admissible control at step {k} (battery voltage limit)");
+            self.done(p, m, false, Some(reason));
+            return;
+        }
+        if f.abs() <= self.tol {
+            self.done(p, m, true, None);
+            return;
+        }
+        let l = p.lambda0;
+        match self.phase.clone() {
+            Phase::Start => {
+                let step = 0.5 * self.scale;
+                self.phase = Phase::Expand {
+                    up: f > 0.0,
+                    step,
+                    edge: l,
+                    f_edge: f,
+                };
+            }
+            Phase::Expand {
+                up,
+                step,
+                edge,
+                f_edge,
+            } => {
+                let crossed = if up { f < 0.0 } else { f > 0.0 };
+                if crossed {
+                    let (lo, f_lo, hi, f_hi) = if up {
+                        (edge, f_edge, l, f)
+                    } else {
+                        (l, f, edge, f_edge)
+                    };
+                    self.phase = Phase::Illinois {
+                        lo,
+                        f_lo,
+                        hi,
+                        f_hi,
+                        side: 0,
+                        n: 0,
+                    };
+                } else if step * 2.0 > 64.0 * self.scale || self.iterations >= self.max_iterations {
+                    let reason = if up {
+                        format!("cannot be made charge-sustaining: SOC(t_f) − SOC(0) stays at +{f:.4} or more even at λ0 = {l:.4} kg (the battery is barely used)")
+                    } else {
+                        format!("cannot be made charge-sustaining: SOC(t_f) − SOC(0) stays at {f:.4} or less even at λ0 = {l:.4} kg (the engine and ISA cannot recharge the battery on this cycle)")
+                    };
+                    let (bp, bm) = self.best.expect("a probe was fed");
+                    self.done(bp, bm, false, Some(reason));
+                } else {
+                    self.phase = Phase::Expand {
+                        up,
+                        step: step * 2.0,
+                        edge: l,
+                        f_edge: f,
+                    };
+                }
+            }
+            Phase::Illinois {
+                mut lo,
+                mut f_lo,
+                mut hi,
+                mut f_hi,
+                mut side,
+                n,
+            } => {
+                if f > 0.0 {
+                    lo = l;
+                    f_lo = f;
+                    if side == -1 {
+                        f_hi *= 0.5;
+                    }
+                    side = -1;
+                } else {
+                    hi = l;
+                    f_hi = f;
+                    if side == 1 {
+                        f_lo *= 0.5;
+                    }
+                    side = 1;
+                }
+                self.phase = Phase::Illinois {
+                    lo,
+                    f_lo,
+                    hi,
+                    f_hi,
+                    side,
+                    n,
+                };
+            }
+            Phase::Tie {
+                lambda_star,
+                band,
+                mut t_lo,
+                mut t_hi,
+                count,
+                lo,
+                hi,
+            } => {
+                if f > 0.0 {
+                    t_hi = p.tie.soc;
+                } else {
+                    t_lo = p.tie.soc;
+                }
+                self.phase = Phase::Tie {
+                    lambda_star,
+                    band,
+                    t_lo,
+                    t_hi,
+                    count: count + 1,
+                    lo,
+                    hi,
+                };
+            }
+            Phase::Done => {}
+        }
+    }
+
+    fn done(&mut self, p: Probe, m: March, converged: bool, reason: Option<String>) {
+        self.phase = Phase::Done;
+        self.result = Some(Shot {
+            lambda0: p.lambda0,
+            tie: p.tie,
+            iterations: self.iterations,
+            converged,
+            soc_final: m.soc_final,
+            fuel_kg: m.fuel_kg,
+            evaluations: self.evaluations,
+            reason,
+        });
+    }
+
+    fn finish_bracket(&mut self, lo: f64, hi: f64) {
+        let (p, m) = self.best.expect("a probe was fed");
+        let reason = format!(
+            "shooting did not reach |SOC(t_f) − SOC(0)| ≤ {}: closest {:+.4} at λ0 = {:.6} kg after {} simulations (SOC(t_f) jumps across the band between λ0 = {lo:.6} and {hi:.6})",
+            self.tol,
+            m.soc_final - self.target,
+            p.lambda0,
+            self.iterations
+        );
+        self.done(p, m, false, Some(reason));
+    }
+
+    fn finish_tie(&mut self, lo: f64, hi: f64, lambda_star: f64) {
+        let better = match (&self.closest_tie, &self.best) {
+            (Some((_, t)), Some((_, b))) => {
+                (t.soc_final - self.target).abs() < (b.soc_final - self.target).abs()
+            }
+            (Some(_), None) => true,
+            _ => false,
+        };
+        if better {
+            let (p, m) = self.closest_tie.expect("checked");
+            let reason = format!(
+                "shooting did not reach |SOC(t_f) − SOC(0)| ≤ {}: closest {:+.4} at λ0 = {lambda_star:.6} kg after {} simulations (SOC(t_f) jumps across the band there)",
+                self.tol,
+                m.soc_final - self.target,
+                self.iterations
+            );
+            self.done(p, m, false, Some(reason));
+        } else {
+            self.finish_bracket(lo, hi);
+        }
+    }
+
+    /// The result, once [`Shooter::next_probe`] has returned None.
+    pub fn shot(&self) -> Option<&Shot> {
+        self.result.as_ref()
+    }
+
+    /// Probes fed so far.
+    pub fn iterations(&self) -> u32 {
+        self.iterations
+    }
+}
