@@ -5,10 +5,12 @@
 //! [`control`]; the cycle simulation in [`sim`]; trace output in [`trace`].
 
 pub mod control;
+pub mod cpu;
 pub mod cycle;
 pub mod design;
 pub mod error;
 pub mod evaluate;
+pub mod layout;
 pub mod model;
 pub mod sim;
 pub mod trace;

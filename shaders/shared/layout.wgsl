@@ -1,0 +1,109 @@
+// GPU-visible structs. Each mirrors the Rust struct of the same name in src/layout.rs
+// (#[repr(C)], Pod); every field is a 4-byte scalar so the layouts are identical.
+
+// Mirrors `DesignGpu` in src/layout.rs.
+struct DesignGpu {
+    mass_kg: f32,
+    aero_n_per_mps2: f32,
+    rolling_resistance: f32,
+    gravity_m_s2: f32,
+    wheel_radius_m: f32,
+    fd_ratio: f32,
+    fd_efficiency: f32,
+    cvt_ratio_min: f32,
+    cvt_ratio_max: f32,
+    cvt_efficiency: f32,
+    tc_b1: f32,
+    tc_b2: f32,
+    tc_b3: f32,
+    tc_c1: f32,
+    tc_c2: f32,
+    tc_c3: f32,
+    tc_a1: f32,
+    tc_a2: f32,
+    tc_a3: f32,
+    tc_slip_radps: f32,
+    tc_clutch_max_nm: f32,
+    tc_coupling_sr: f32,
+    eng_displacement_m3: f32,
+    eng_stroke_m: f32,
+    eng_omega_idle: f32,
+    eng_omega_max: f32,
+    eng_e00: f32,
+    eng_e01: f32,
+    eng_e02: f32,
+    eng_e1: f32,
+    eng_pml0: f32,
+    eng_pml2: f32,
+    eng_wot0: f32,
+    eng_wot1: f32,
+    eng_wot2: f32,
+    eng_wot3: f32,
+    eng_lhv_j_per_kg: f32,
+    isa_peak_power_w: f32,
+    isa_omega_base: f32,
+    isa_omega_max: f32,
+    isa_k0: f32,
+    isa_k1: f32,
+    isa_efficiency: f32,
+    isa_aux_power_w: f32,
+    bat_ocv_full_v: f32,
+    bat_ocv_slope_v: f32,
+    bat_resistance_full_ohm: f32,
+    bat_resistance_slope_ohm: f32,
+    bat_capacity_c: f32,
+    bat_power_max_w: f32,
+    bat_soc_initial: f32,
+    bat_soc_min: f32,
+    bat_soc_max: f32,
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
+}
+
+// Mirrors `StepGpu` in src/layout.rs.
+struct StepGpu {
+    dt_s: f32,
+    speed_mps: f32,
+    accel_mps2: f32,
+    grade: f32,
+    key_off: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+// Mirrors `SweepParamsGpu` in src/layout.rs.
+struct SweepParamsGpu {
+    n_steps: u32,
+    n_ratios: u32,
+    n_torques: u32,
+    n_slots: u32,
+    n_designs: u32,
+    n_probes: u32,
+    row_stride: u32,
+    _pad0: u32,
+    gamma_high_kg_s: f32,
+    gamma_low_kg_s: f32,
+    _pad1: f32,
+    _pad2: f32,
+}
+
+// Mirrors `ProbeGpu` in src/layout.rs.
+struct ProbeGpu {
+    design: u32,
+    lambda0: f32,
+    tie_soc: f32,
+    tie_band_kg_s: f32,
+}
+
+// Mirrors `ProbeResultGpu` in src/layout.rs.
+struct ProbeResultGpu {
+    soc_final: f32,
+    fuel_kg: f32,
+    battery_j: f32,
+    stuck_step: i32,
+}
+
+const PI: f32 = 3.14159265358979;
+const INF: f32 = 3.0e38;

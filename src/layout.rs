@@ -1,0 +1,330 @@
+//! The structs the GPU kernels read and write, defined once here as `#[repr(C)]` Pod and
+//! mirrored field for field in `shaders/shared/layout.wgsl` (each WGSL struct names the Rust
+//! one it mirrors, and each Rust struct the WGSL one). Every field is a 4-byte scalar, so the
+//! WGSL layout is the plain C layout; the tests assert the sizes.
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::model::torque_converter::torque_converter_coupling_sr;
+use crate::model::Vehicle;
+
+/// One design's parameters in SI, f32. Mirrors `DesignGpu` in `shaders/shared/layout.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct DesignGpu {
+    // Road (src/model/road.rs).
+    pub mass_kg: f32,
+    pub aero_n_per_mps2: f32,
+    pub rolling_resistance: f32,
+    pub gravity_m_s2: f32,
+    pub wheel_radius_m: f32,
+    // Final drive and CVT.
+    pub fd_ratio: f32,
+    pub fd_efficiency: f32,
+    pub cvt_ratio_min: f32,
+    pub cvt_ratio_max: f32,
+    pub cvt_efficiency: f32,
+    // Torque converter.
+    pub tc_b1: f32,
+    pub tc_b2: f32,
+    pub tc_b3: f32,
+    pub tc_c1: f32,
+    pub tc_c2: f32,
+    pub tc_c3: f32,
+    pub tc_a1: f32,
+    pub tc_a2: f32,
+    pub tc_a3: f32,
+    pub tc_slip_radps: f32,
+    pub tc_clutch_max_nm: f32,
+    pub tc_coupling_sr: f32,
+    // Engine (Willans, Pa and m units).
+    pub eng_displacement_m3: f32,
+    pub eng_stroke_m: f32,
+    pub eng_omega_idle: f32,
+    pub eng_omega_max: f32,
+    pub eng_e00: f32,
+    pub eng_e01: f32,
+    pub eng_e02: f32,
+    pub eng_e1: f32,
+    pub eng_pml0: f32,
+    pub eng_pml2: f32,
+    pub eng_wot0: f32,
+    pub eng_wot1: f32,
+    pub eng_wot2: f32,
+    pub eng_wot3: f32,
+    pub eng_lhv_j_per_kg: f32,
+    // ISA.
+    pub isa_peak_power_w: f32,
+    pub isa_omega_base: f32,
+    pub isa_omega_max: f32,
+    pub isa_k0: f32,
+    pub isa_k1: f32,
+    pub isa_efficiency: f32,
+    pub isa_aux_power_w: f32,
+    // Battery pack.
+    pub bat_ocv_full_v: f32,
+    pub bat_ocv_slope_v: f32,
+    pub bat_resistance_full_ohm: f32,
+    pub bat_resistance_slope_ohm: f32,
+    pub bat_capacity_c: f32,
+    pub bat_power_max_w: f32,
+    pub bat_soc_initial: f32,
+    pub bat_soc_min: f32,
+    pub bat_soc_max: f32,
+    pub _pad0: f32,
+    pub _pad1: f32,
+    pub _pad2: f32,
+}
+
+impl DesignGpu {
+    pub fn from_vehicle(v: &Vehicle) -> DesignGpu {
+        let tc = &v.torque_converter;
+        let e = &v.engine;
+        let m = &v.isa;
+        let b = &v.battery;
+        let f = |x: f64| x as f32;
+        DesignGpu {
+            mass_kg: f(v.road.mass_kg),
+            aero_n_per_mps2: f(v.road.aero_n_per_mps2),
+            rolling_resistance: f(v.road.rolling_resistance),
+            gravity_m_s2: f(v.road.gravity_m_s2),
+            wheel_radius_m: f(v.road.wheel_radius_m),
+            fd_ratio: f(v.final_drive.ratio),
+            fd_efficiency: f(v.final_drive.efficiency),
+            cvt_ratio_min: f(v.cvt.ratio_min),
+            cvt_ratio_max: f(v.cvt.ratio_max),
+            cvt_efficiency: f(v.cvt.efficiency),
+            tc_b1: f(tc.b[0]),
+            tc_b2: f(tc.b[1]),
+            tc_b3: f(tc.b[2]),
+            tc_c1: f(tc.c[0]),
+            tc_c2: f(tc.c[1]),
+            tc_c3: f(tc.c[2]),
+            tc_a1: f(tc.a[0]),
+            tc_a2: f(tc.a[1]),
+            tc_a3: f(tc.a[2]),
+            tc_slip_radps: f(tc.slip_radps),
+            tc_clutch_max_nm: f(tc.clutch_max_torque_nm),
+            tc_coupling_sr: f(torque_converter_coupling_sr(tc)),
+            eng_displacement_m3: f(e.displacement_m3),
+            eng_stroke_m: f(e.stroke_m),
+            eng_omega_idle: f(e.omega_idle),
+            eng_omega_max: f(e.omega_max),
+            eng_e00: f(e.e00),
+            eng_e01: f(e.e01),
+            eng_e02: f(e.e02),
+            eng_e1: f(e.e1),
+            eng_pml0: f(e.pml0),
+            eng_pml2: f(e.pml2),
+            eng_wot0: f(e.wot[0]),
+            eng_wot1: f(e.wot[1]),
+            eng_wot2: f(e.wot[2]),
+            eng_wot3: f(e.wot[3]),
+            eng_lhv_j_per_kg: f(e.lhv_j_per_kg),
+            isa_peak_power_w: f(m.peak_power_w),
+            isa_omega_base: f(m.omega_base),
+            isa_omega_max: f(m.omega_max),
+            isa_k0: f(m.k0),
+            isa_k1: f(m.k1),
+            isa_efficiency: f(m.efficiency),
+            isa_aux_power_w: f(m.aux_power_w),
+            bat_ocv_full_v: f(b.ocv_full_v),
+            bat_ocv_slope_v: f(b.ocv_slope_v),
+            bat_resistance_full_ohm: f(b.resistance_full_ohm),
+            bat_resistance_slope_ohm: f(b.resistance_slope_ohm),
+            bat_capacity_c: f(b.capacity_c),
+            bat_power_max_w: f(b.power_max_w),
+            bat_soc_initial: f(b.soc_initial),
+            bat_soc_min: f(b.soc_min),
+            bat_soc_max: f(b.soc_max),
+            _pad0: 0.0,
+            _pad1: 0.0,
+            _pad2: 0.0,
+        }
+    }
+}
+
+/// One cycle step. Mirrors `StepGpu` in `shaders/shared/layout.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct StepGpu {
+    pub dt_s: f32,
+    pub speed_mps: f32,
+    pub accel_mps2: f32,
+    pub grade: f32,
+    /// 1 inside a key-off interval.
+    pub key_off: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+}
+
+impl StepGpu {
+    pub fn from_step(s: &crate::cycle::Step) -> StepGpu {
+        StepGpu {
+            dt_s: s.dt_s as f32,
+            speed_mps: s.v_mean_mps as f32,
+            accel_mps2: s.accel_mps2 as f32,
+            grade: s.grade as f32,
+            key_off: u32::from(s.key_off),
+            _pad0: 0,
+            _pad1: 0,
+            _pad2: 0,
+        }
+    }
+}
+
+/// Sizes and settings of one dispatch (a uniform). Mirrors `SweepParamsGpu` in
+/// `shaders/shared/layout.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct SweepParamsGpu {
+    pub n_steps: u32,
+    pub n_ratios: u32,
+    pub n_torques: u32,
+    /// Candidate slots per step: n_ratios engine-off + n_ratios × (n_torques + 1) engine-on.
+    pub n_slots: u32,
+    /// Designs in this batch.
+    pub n_designs: u32,
+    /// Probes in this dispatch.
+    pub n_probes: u32,
+    /// Invocations per row of workgroups (x extent × workgroup size), for 2-D dispatches.
+    pub row_stride: u32,
+    pub _pad0: u32,
+    pub gamma_high_kg_s: f32,
+    pub gamma_low_kg_s: f32,
+    pub _pad1: f32,
+    pub _pad2: f32,
+}
+
+/// One co-state probe. Mirrors `ProbeGpu` in `shaders/shared/layout.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct ProbeGpu {
+    /// Design index within the batch.
+    pub design: u32,
+    pub lambda0: f32,
+    pub tie_soc: f32,
+    pub tie_band_kg_s: f32,
+}
+
+/// What one probe's march found. Mirrors `ProbeResultGpu` in `shaders/shared/layout.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct ProbeResultGpu {
+    pub soc_final: f32,
+    pub fuel_kg: f32,
+    /// ∫P_b dt, J.
+    pub battery_j: f32,
+    /// First step with no admissible candidate, or −1.
+    pub stuck_step: i32,
+}
+
+/// The shared WGSL every kernel is assembled with, in order.
+pub const SHARED_WGSL: &[(&str, &str)] = &[
+    (
+        "shared/layout.wgsl",
+        include_str!("../shaders/shared/layout.wgsl"),
+    ),
+    (
+        "shared/model.wgsl",
+        include_str!("../shaders/shared/model.wgsl"),
+    ),
+];
+
+/// The kernels the host registers: `shaders/<name>.wgsl`, each with a CPU twin `src/cpu/<name>.rs`.
+pub const KERNELS: &[(&str, &str)] = &[
+    (
+        "candidate_table",
+        include_str!("../shaders/candidate_table.wgsl"),
+    ),
+    ("pmp_sweep", include_str!("../shaders/pmp_sweep.wgsl")),
+];
+
+/// The full source of kernel `name`: the shared WGSL, then the kernel.
+pub fn kernel_source(name: &str) -> String {
+    let kernel = KERNELS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .unwrap_or_else(|| panic!("unknown kernel {name}"))
+        .1;
+    let mut s = String::new();
+    for (file, text) in SHARED_WGSL {
+        s.push_str(&format!("// ---- {file}\n"));
+        s.push_str(text);
+        s.push('\n');
+    }
+    s.push_str(&format!("// ---- {name}.wgsl\n"));
+    s.push_str(kernel);
+    s
+}
+
+/// Candidate slots of a step for a grid.
+pub fn candidate_slots(n_ratios: u32, n_torques: u32) -> u32 {
+    n_ratios + n_ratios * (n_torques + 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_match_the_wgsl_structs() {
+        // Sizes of the WGSL structs (all 4-byte scalars): 56, 8, 12 and 4 scalars.
+        assert_eq!(std::mem::size_of::<DesignGpu>(), 56 * 4);
+        assert_eq!(std::mem::size_of::<StepGpu>(), 32);
+        assert_eq!(std::mem::size_of::<SweepParamsGpu>(), 48);
+        assert_eq!(std::mem::size_of::<ProbeGpu>(), 16);
+        assert_eq!(std::mem::size_of::<ProbeResultGpu>(), 16);
+        assert_eq!(std::mem::size_of::<DesignGpu>() % 16, 0);
+        assert_eq!(candidate_slots(16, 32), 544);
+    }
+
+    /// The WGSL mirrors, as naga lays them out, have the sizes of the Rust structs.
+    #[test]
+    fn wgsl_mirrors_have_the_rust_sizes() {
+        let src = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/shaders/shared/layout.wgsl"
+        ))
+        .unwrap();
+        let module = naga::front::wgsl::parse_str(&src).expect("layout.wgsl parses");
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).unwrap();
+        let size_of = |name: &str| {
+            let (h, _) = module
+                .types
+                .iter()
+                .find(|(_, t)| t.name.as_deref() == Some(name))
+                .unwrap_or_else(|| panic!("no WGSL struct {name}"));
+            layouter[h].size as usize
+        };
+        assert_eq!(size_of("DesignGpu"), std::mem::size_of::<DesignGpu>());
+        assert_eq!(size_of("StepGpu"), std::mem::size_of::<StepGpu>());
+        assert_eq!(
+            size_of("SweepParamsGpu"),
+            std::mem::size_of::<SweepParamsGpu>()
+        );
+        assert_eq!(size_of("ProbeGpu"), std::mem::size_of::<ProbeGpu>());
+        assert_eq!(
+            size_of("ProbeResultGpu"),
+            std::mem::size_of::<ProbeResultGpu>()
+        );
+    }
+
+    /// The kernels, assembled with the shared WGSL, parse and validate.
+    #[test]
+    fn kernels_validate() {
+        for k in ["candidate_table", "pmp_sweep"] {
+            let src = crate::layout::kernel_source(k);
+            let module = naga::front::wgsl::parse_str(&src)
+                .unwrap_or_else(|e| panic!("{k}: {}", e.emit_to_string(&src)));
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::default(),
+            )
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{k}: {e:?}"));
+        }
+    }
+}
