@@ -1,14 +1,14 @@
 // candidate_table: one invocation per (design, step) of a batch. Evaluates every candidate
 // slot of the step (src/control/candidates.rs; CPU twin src/cpu/candidate_table.rs) and writes
 // (fuel rate kg/s, battery power W) per slot, fuel -1 for a slot that is not admissible, and
-// the wheel torque no candidate can deliver. Slot order: n_ratios engine-off candidates, then
+// per step (the wheel torque no candidate can deliver N·m, the admissible candidates). Slot order: n_ratios engine-off candidates, then
 // per ratio n_torques engine torques over [0, T_max] and the engine-alone torque.
 
 @group(0) @binding(0) var<uniform> params: SweepParamsGpu;
 @group(0) @binding(1) var<storage, read> designs: array<DesignGpu>;
 @group(0) @binding(2) var<storage, read> steps: array<StepGpu>;
 @group(0) @binding(3) var<storage, read_write> table: array<vec2<f32>>;
-@group(0) @binding(4) var<storage, read_write> unmet: array<f32>;
+@group(0) @binding(4) var<storage, read_write> step_info: array<vec2<f32>>;
 
 // The decision of a slot, and whether the slot is used in this step.
 struct SlotDecision {
@@ -68,8 +68,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let key_off = s.key_off != 0u;
     let base = idx * params.n_slots;
     let p_max = d.bat_power_max_w;
+    // "No torque unmet" up to f32 rounding of the wheel torque (the reference uses 1e-6 N·m
+    // in f64); real shortfalls are orders of magnitude larger (the simulation counts > 0.5 N·m).
+    let tol = 1e-6 + 2e-6 * abs(dm.torque_wheel);
     // Pass 1: every slot; keep those that leave no torque unmet, note the least unmet.
     var best_unmet = INF;
+    var count = 0u;
     for (var slot = 0u; slot < params.n_slots; slot++) {
         let sd = slot_decision(d, dm, key_off, slot);
         var out = vec2<f32>(-1.0, 0.0);
@@ -77,30 +81,33 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let c = vehicle_step_within(d, dm, 1.0, sd.dec, -p_max, p_max);
             if c.feasible {
                 best_unmet = min(best_unmet, c.torque_unmet);
-                if c.torque_unmet <= 1e-6 {
+                if c.torque_unmet <= tol {
                     out = vec2<f32>(c.fuel_rate, c.power_battery);
+                    count++;
                 }
             }
         }
         table[base + slot] = out;
     }
     // Pass 2, only where every candidate leaves some torque unmet: keep the least-unmet ones.
-    if best_unmet > 1e-6 && best_unmet < INF {
+    if best_unmet > tol && best_unmet < INF {
+        count = 0u;
         for (var slot = 0u; slot < params.n_slots; slot++) {
             let sd = slot_decision(d, dm, key_off, slot);
             var out = vec2<f32>(-1.0, 0.0);
             if sd.used {
                 let c = vehicle_step_within(d, dm, 1.0, sd.dec, -p_max, p_max);
-                if c.feasible && c.torque_unmet <= best_unmet + 1e-6 {
+                if c.feasible && c.torque_unmet <= best_unmet + tol {
                     out = vec2<f32>(c.fuel_rate, c.power_battery);
+                    count++;
                 }
             }
             table[base + slot] = out;
         }
     }
+    var unmet = best_unmet;
     if best_unmet >= INF {
-        unmet[idx] = max(dm.torque_wheel, 0.0);
-    } else {
-        unmet[idx] = best_unmet;
+        unmet = max(dm.torque_wheel, 0.0);
     }
+    step_info[idx] = vec2<f32>(unmet, f32(count));
 }

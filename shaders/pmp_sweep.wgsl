@@ -1,4 +1,6 @@
-// pmp_sweep: one invocation per (design, co-state probe). Marches the cycle over the design's
+// pmp_sweep: one invocation per (design, co-state probe). Marches steps
+// [params.step_begin, params.step_end) of the cycle — the host dispatches a cycle in segments,
+// the probe's state carried in `states` — over the design's
 // candidate table (shaders/candidate_table.wgsl) applying, each step, the candidate of least
 // Hamiltonian H = fuel + λ·dSOC/dt with the SOC window as a hard limit and ties broken toward
 // the probe's tie SOC, then λ' = −∂H/∂SOC. Same loop as the CPU reference pmp_march
@@ -9,7 +11,7 @@
 @group(0) @binding(2) var<storage, read> steps: array<StepGpu>;
 @group(0) @binding(3) var<storage, read> table: array<vec2<f32>>;
 @group(0) @binding(4) var<storage, read> probes: array<ProbeGpu>;
-@group(0) @binding(5) var<storage, read_write> results: array<ProbeResultGpu>;
+@group(0) @binding(5) var<storage, read_write> states: array<ProbeStateGpu>;
 
 // dSOC/dt for terminal power p at (U, R), 1/s; ok = false beyond the voltage limit.
 struct SocRate {
@@ -36,6 +38,12 @@ fn pmp_costate_rate(d: DesignGpu, soc: f32, lambda: f32, p: f32) -> f32 {
     return rate;
 }
 
+// Whether candidate power `p` at SOC rate `rate` would carry SOC out of the window this step.
+fn pmp_leaves_window(d: DesignGpu, soc: f32, rate: f32, dt: f32) -> bool {
+    let next = soc + rate * dt;
+    return (next < d.bat_soc_min && rate < 0.0) || (next > d.bat_soc_max && rate > 0.0);
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let pi = gid.x + gid.y * params.row_stride;
@@ -44,81 +52,80 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let probe = probes[pi];
     let d = designs[probe.design];
-    var soc = d.bat_soc_initial;
-    var lambda = probe.lambda0;
-    var fuel = 0.0;
-    var energy = 0.0;
-    var stuck = -1;
-    for (var k = 0u; k < params.n_steps; k++) {
+    let st0 = states[pi];
+    var soc = st0.soc;
+    var lambda = st0.lambda;
+    var fuel = st0.fuel_kg;
+    var energy = st0.battery_j;
+    var stuck = st0.stuck_step;
+    for (var k = params.step_begin; k < params.step_end; k++) {
+        if stuck >= 0 {
+            break;
+        }
         let dt = steps[k].dt_s;
         let base = (probe.design * params.n_steps + k) * params.n_slots;
         let u = battery_ocv(d, soc);
         let r = battery_resistance(d, soc);
-        // Pass 1: least H within the window, and over all as the fallback.
+        // Pass 1: least H within the window (and its argmin), and over all as the fallback.
         var h_win = INF;
         var h_any = INF;
+        var arg_win = 0u;
+        var arg_any = 0u;
         for (var s = 0u; s < params.n_slots; s++) {
             let e = table[base + s];
-            if e.x < 0.0 {
-                continue;
-            }
             let sr = pmp_soc_rate(u, r, d.bat_capacity_c, e.y);
-            if !sr.ok {
-                continue;
-            }
-            let h = e.x + lambda * sr.rate;
-            h_any = min(h_any, h);
-            let next = soc + sr.rate * dt;
-            let leaves = (next < d.bat_soc_min && sr.rate < 0.0) || (next > d.bat_soc_max && sr.rate > 0.0);
-            if !leaves {
-                h_win = min(h_win, h);
+            if e.x >= 0.0 && sr.ok {
+                let h = e.x + lambda * sr.rate;
+                if h < h_any {
+                    h_any = h;
+                    arg_any = s;
+                }
+                if h < h_win && !pmp_leaves_window(d, soc, sr.rate, dt) {
+                    h_win = h;
+                    arg_win = s;
+                }
             }
         }
         let use_window = h_win < INF;
         var h_min = h_any;
+        var arg = arg_any;
         if use_window {
             h_min = h_win;
+            arg = arg_win;
         }
-        if h_min >= INF {
-            stuck = i32(k);
-            break;
-        }
-        // Pass 2: among candidates within the tie band, the one moving SOC toward tie_soc.
-        let band = h_min + probe.tie_band_kg_s;
-        let up = soc < probe.tie_soc;
-        var best = -1;
-        var best_rate = 0.0;
-        for (var s = 0u; s < params.n_slots; s++) {
-            let e = table[base + s];
-            if e.x < 0.0 {
-                continue;
-            }
-            let sr = pmp_soc_rate(u, r, d.bat_capacity_c, e.y);
-            if !sr.ok {
-                continue;
-            }
-            if use_window {
-                let next = soc + sr.rate * dt;
-                let leaves = (next < d.bat_soc_min && sr.rate < 0.0) || (next > d.bat_soc_max && sr.rate > 0.0);
-                if leaves {
-                    continue;
+        if h_min < INF {
+            // Pass 2: among candidates within the tie band, the one moving SOC toward tie_soc.
+            // The band is at least a few f32 ulps of H, and the argmin of pass 1 stands in
+            // should rounding differ between the passes.
+            let band = h_min + max(probe.tie_band_kg_s, 4e-7 * abs(h_min));
+            let up = soc < probe.tie_soc;
+            var best = arg;
+            var best_rate = 0.0;
+            var found = false;
+            for (var s = 0u; s < params.n_slots; s++) {
+                let e = table[base + s];
+                let sr = pmp_soc_rate(u, r, d.bat_capacity_c, e.y);
+                var ok = e.x >= 0.0 && sr.ok;
+                if ok && use_window {
+                    ok = !pmp_leaves_window(d, soc, sr.rate, dt);
+                }
+                if ok && e.x + lambda * sr.rate <= band {
+                    if !found || (up && sr.rate > best_rate) || (!up && sr.rate < best_rate) {
+                        best = s;
+                        best_rate = sr.rate;
+                        found = true;
+                    }
                 }
             }
-            let h = e.x + lambda * sr.rate;
-            if h > band {
-                continue;
-            }
-            if best < 0 || (up && sr.rate > best_rate) || (!up && sr.rate < best_rate) {
-                best = i32(s);
-                best_rate = sr.rate;
-            }
+            let c = table[base + best];
+            fuel += c.x * dt;
+            energy += c.y * dt;
+            lambda += dt * pmp_costate_rate(d, soc, lambda, c.y);
+            let i = battery_current(d, soc, c.y).amps;
+            soc += dt * (-i / d.bat_capacity_c);
+        } else {
+            stuck = i32(k);
         }
-        let c = table[base + u32(best)];
-        fuel += c.x * dt;
-        energy += c.y * dt;
-        lambda += dt * pmp_costate_rate(d, soc, lambda, c.y);
-        let i = battery_current(d, soc, c.y).amps;
-        soc += dt * (-i / d.bat_capacity_c);
     }
-    results[pi] = ProbeResultGpu(soc, fuel, energy, stuck);
+    states[pi] = ProbeStateGpu(soc, lambda, fuel, energy, stuck, 0u, 0u, 0u);
 }

@@ -190,11 +190,13 @@ pub struct SweepParamsGpu {
     pub n_probes: u32,
     /// Invocations per row of workgroups (x extent × workgroup size), for 2-D dispatches.
     pub row_stride: u32,
-    pub _pad0: u32,
+    /// First step this dispatch of `pmp_sweep` marches.
+    pub step_begin: u32,
     pub gamma_high_kg_s: f32,
     pub gamma_low_kg_s: f32,
-    pub _pad1: f32,
-    pub _pad2: f32,
+    /// One past the last step this dispatch of `pmp_sweep` marches.
+    pub step_end: u32,
+    pub _pad0: u32,
 }
 
 /// One co-state probe. Mirrors `ProbeGpu` in `shaders/shared/layout.wgsl`.
@@ -208,16 +210,45 @@ pub struct ProbeGpu {
     pub tie_band_kg_s: f32,
 }
 
-/// What one probe's march found. Mirrors `ProbeResultGpu` in `shaders/shared/layout.wgsl`.
+/// The state of one probe's march, carried between the dispatches that march a cycle in
+/// segments (llvmpipe ends a shader invocation's loops after 65 535 iterations in all, so no
+/// dispatch may loop more). Mirrors `ProbeStateGpu` in `shaders/shared/layout.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct ProbeResultGpu {
-    pub soc_final: f32,
+pub struct ProbeStateGpu {
+    pub soc: f32,
+    pub lambda: f32,
     pub fuel_kg: f32,
     /// ∫P_b dt, J.
     pub battery_j: f32,
     /// First step with no admissible candidate, or −1.
     pub stuck_step: i32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+}
+
+impl ProbeStateGpu {
+    /// The state before the first step.
+    pub fn start(soc: f32, lambda: f32) -> ProbeStateGpu {
+        ProbeStateGpu {
+            soc,
+            lambda,
+            fuel_kg: 0.0,
+            battery_j: 0.0,
+            stuck_step: -1,
+            _pad0: 0,
+            _pad1: 0,
+            _pad2: 0,
+        }
+    }
+}
+
+/// Steps one dispatch of `pmp_sweep` may march for `n_slots` candidates per step: each step
+/// loops twice over its slots, and llvmpipe stops an invocation's loops after 65 535
+/// iterations in all.
+pub fn steps_per_dispatch(n_slots: u32) -> u32 {
+    (65_000 / (2 * n_slots + 1)).max(1)
 }
 
 /// The shared WGSL every kernel is assembled with, in order.
@@ -241,22 +272,16 @@ pub const KERNELS: &[(&str, &str)] = &[
     ("pmp_sweep", include_str!("../shaders/pmp_sweep.wgsl")),
 ];
 
-/// The full source of kernel `name`: the shared WGSL, then the kernel.
+/// The full source of kernel `name`: the shared WGSL (in file-name order, which is dependency
+/// order), then the kernel — as [`crate::gpu::assemble`] puts it together.
 pub fn kernel_source(name: &str) -> String {
     let kernel = KERNELS
         .iter()
         .find(|(n, _)| *n == name)
         .unwrap_or_else(|| panic!("unknown kernel {name}"))
         .1;
-    let mut s = String::new();
-    for (file, text) in SHARED_WGSL {
-        s.push_str(&format!("// ---- {file}\n"));
-        s.push_str(text);
-        s.push('\n');
-    }
-    s.push_str(&format!("// ---- {name}.wgsl\n"));
-    s.push_str(kernel);
-    s
+    let shared: Vec<&str> = SHARED_WGSL.iter().map(|(_, text)| *text).collect();
+    crate::gpu::assemble(&shared, kernel)
 }
 
 /// Candidate slots of a step for a grid.
@@ -270,12 +295,12 @@ mod tests {
 
     #[test]
     fn sizes_match_the_wgsl_structs() {
-        // Sizes of the WGSL structs (all 4-byte scalars): 56, 8, 12 and 4 scalars.
+        // Sizes of the WGSL structs (all 4-byte scalars): 56, 8, 12, 4 and 8 scalars.
         assert_eq!(std::mem::size_of::<DesignGpu>(), 56 * 4);
         assert_eq!(std::mem::size_of::<StepGpu>(), 32);
         assert_eq!(std::mem::size_of::<SweepParamsGpu>(), 48);
         assert_eq!(std::mem::size_of::<ProbeGpu>(), 16);
-        assert_eq!(std::mem::size_of::<ProbeResultGpu>(), 16);
+        assert_eq!(std::mem::size_of::<ProbeStateGpu>(), 32);
         assert_eq!(std::mem::size_of::<DesignGpu>() % 16, 0);
         assert_eq!(candidate_slots(16, 32), 544);
     }
@@ -307,24 +332,8 @@ mod tests {
         );
         assert_eq!(size_of("ProbeGpu"), std::mem::size_of::<ProbeGpu>());
         assert_eq!(
-            size_of("ProbeResultGpu"),
-            std::mem::size_of::<ProbeResultGpu>()
+            size_of("ProbeStateGpu"),
+            std::mem::size_of::<ProbeStateGpu>()
         );
-    }
-
-    /// The kernels, assembled with the shared WGSL, parse and validate.
-    #[test]
-    fn kernels_validate() {
-        for k in ["candidate_table", "pmp_sweep"] {
-            let src = crate::layout::kernel_source(k);
-            let module = naga::front::wgsl::parse_str(&src)
-                .unwrap_or_else(|e| panic!("{k}: {}", e.emit_to_string(&src)));
-            naga::valid::Validator::new(
-                naga::valid::ValidationFlags::all(),
-                naga::valid::Capabilities::default(),
-            )
-            .validate(&module)
-            .unwrap_or_else(|e| panic!("{k}: {e:?}"));
-        }
     }
 }

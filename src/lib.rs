@@ -4,16 +4,19 @@
 //! per component; drive cycles in [`cycle`]; design files in [`design`]; energy management in
 //! [`control`]; the cycle simulation in [`sim`]; trace output in [`trace`].
 
+pub mod backend;
 pub mod control;
 pub mod cpu;
 pub mod cycle;
 pub mod design;
 pub mod error;
 pub mod evaluate;
+pub mod gpu;
 pub mod layout;
 pub mod model;
 pub mod sim;
 pub mod trace;
 pub mod units;
+pub mod validate;
 
 pub use error::{HevxError, Result};

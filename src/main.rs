@@ -48,12 +48,45 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// List the GPU adapters wgpu sees, with backend, device type and limits.
+    Adapters {
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Evaluate random sizings on both backends (GPU and CPU reference) and report the
+    /// differences in fuel, final SOC and feasibility verdicts.
+    Validate {
+        /// Number of random sizings.
+        #[arg(long, default_value_t = 200)]
+        designs: usize,
+        /// Cycles, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "udds,hwfet,nycc")]
+        cycles: Vec<String>,
+        /// Seed of the random sizings.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Use wgpu's fallback (software) adapter.
+        #[arg(long)]
+        fallback_adapter: bool,
+        #[command(flatten)]
+        optimal: OptimalArgs,
+        /// Write every (design, cycle) pair with both results to this CSV file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Measure the evaluation speed: random sizings on the given cycles under an optimal
     /// controller; reports designs per second and Hamiltonian-candidate evaluations per second.
     Bench {
-        /// Where to evaluate (only the CPU reference path exists so far).
-        #[arg(long, value_enum, default_value = "cpu")]
+        /// Where to evaluate: auto (a GPU adapter if there is one), gpu or cpu.
+        #[arg(long, value_enum, default_value = "auto")]
         backend: Backend,
+        /// Use wgpu's fallback (software) adapter.
+        #[arg(long)]
+        fallback_adapter: bool,
         /// Number of random sizings (engine 1.0–3.2 L, ISA 5–60 kW, 1–10 strings, final drive 3.2–4.4).
         #[arg(long, default_value_t = 64)]
         designs: usize,
@@ -94,12 +127,7 @@ enum Command {
     },
 }
 
-/// Where designs are evaluated.
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-enum Backend {
-    /// The CPU reference path (rayon over designs).
-    Cpu,
-}
+use hevx::backend::Backend;
 
 /// Settings of the optimal controllers (pmp, ecms, dp, pmp-window).
 #[derive(clap::Args, Clone)]
@@ -159,8 +187,27 @@ fn run(cli: Cli) -> Result<()> {
             json,
             trace,
         } => cmd_simulate(&design, &cycle, &controller, &optimal.params(), json, trace),
+        Command::Adapters { json } => hevx::gpu::cli::adapters(json),
+        Command::Validate {
+            designs,
+            cycles,
+            seed,
+            fallback_adapter,
+            optimal,
+            out,
+            json,
+        } => cmd_validate(
+            designs,
+            &cycles,
+            seed,
+            fallback_adapter,
+            &optimal.params(),
+            out,
+            json,
+        ),
         Command::Bench {
             backend,
+            fallback_adapter,
             designs,
             cycles,
             controller,
@@ -169,6 +216,7 @@ fn run(cli: Cli) -> Result<()> {
             json,
         } => cmd_bench(
             backend,
+            fallback_adapter,
             designs,
             &cycles,
             &controller,
@@ -347,8 +395,10 @@ fn cmd_sliding(design: &std::path::Path, speeds: &[f64], ratio: f64, json: bool)
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn cmd_bench(
     backend: Backend,
+    fallback_adapter: bool,
     n: usize,
     cycle_names: &[String],
     controller: &str,
@@ -364,8 +414,33 @@ fn cmd_bench(
         .map(|c| cycle::resolve(c))
         .collect::<hevx::Result<Vec<_>>>()?;
     let designs = hevx::evaluate::random_designs(n, seed, &hevx::evaluate::DesignRanges::default());
+    let choice = hevx::gpu::device::AdapterChoice::from_env(fallback_adapter);
+    // Open the device outside the timed region: the benchmark measures evaluation.
+    let t_open = std::time::Instant::now();
+    let gpu = match backend {
+        Backend::Cpu => None,
+        _ if controller != "pmp" => None,
+        Backend::Gpu => Some(hevx::backend::GpuSweep::open(&choice)?),
+        Backend::Auto => hevx::backend::GpuSweep::open(&choice)
+            .map_err(|e| eprintln!("note: {e}; evaluating on the CPU instead"))
+            .ok(),
+    };
+    if backend == Backend::Gpu && gpu.is_none() {
+        anyhow::bail!("the GPU backend evaluates the pmp controller only, not `{controller}`");
+    }
+    let open_s = t_open.elapsed().as_secs_f64();
     let t0 = std::time::Instant::now();
-    let records = hevx::evaluate::evaluate_designs(&designs, &cycles, controller, opt)?;
+    let (records, adapter, used) = match &gpu {
+        Some(g) => (g.evaluate(&designs, &cycles, opt)?, g.adapter(), "gpu"),
+        None => (
+            hevx::evaluate::evaluate_designs(&designs, &cycles, controller, opt)?,
+            format!(
+                "CPU reference, {} rayon threads",
+                rayon::current_num_threads()
+            ),
+            "cpu",
+        ),
+    };
     let wall = t0.elapsed().as_secs_f64();
     let evals: u64 = records.iter().map(|r| r.candidate_evaluations).sum();
     let feasible = (0..n)
@@ -377,8 +452,9 @@ fn cmd_bench(
         })
         .count();
     let out = serde_json::json!({
-        "backend": format!("{backend:?}").to_lowercase(),
-        "adapter": format!("CPU reference, {} rayon threads", rayon::current_num_threads()),
+        "backend": used,
+        "adapter": adapter,
+        "device_open_s": open_s,
         "controller": controller,
         "cycles": cycle_names,
         "designs": n,
@@ -415,6 +491,78 @@ fn cmd_bench(
         println!("designs_per_s                {:.2}", n as f64 / wall);
         println!("candidate_evaluations        {evals}");
         println!("candidate_evaluations_per_s  {:.3e}", evals as f64 / wall);
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn cmd_validate(
+    n: usize,
+    cycle_names: &[String],
+    seed: u64,
+    fallback_adapter: bool,
+    opt: &hevx::control::OptimalParams,
+    out: Option<PathBuf>,
+    json: bool,
+) -> Result<()> {
+    if n == 0 {
+        anyhow::bail!("--designs: value 0: need at least one design");
+    }
+    let cycles = cycle_names
+        .iter()
+        .map(|c| cycle::resolve(c))
+        .collect::<hevx::Result<Vec<_>>>()?;
+    let designs = hevx::evaluate::random_designs(n, seed, &hevx::evaluate::DesignRanges::default());
+    let choice = hevx::gpu::device::AdapterChoice::from_env(fallback_adapter);
+    let gpu = hevx::backend::GpuSweep::open(&choice)?;
+    let t0 = std::time::Instant::now();
+    let g = gpu.evaluate(&designs, &cycles, opt)?;
+    let gpu_s = t0.elapsed().as_secs_f64();
+    let t1 = std::time::Instant::now();
+    let c = hevx::evaluate::evaluate_designs(&designs, &cycles, "pmp", opt)?;
+    let cpu_s = t1.elapsed().as_secs_f64();
+    let report = hevx::validate::compare(&g, &c, opt.soc_tolerance);
+    if let Some(path) = &out {
+        hevx::validate::write_pairs(path, &g, &c)?;
+    }
+    let j = serde_json::json!({
+        "adapter": gpu.adapter(),
+        "designs": n,
+        "seed": seed,
+        "cycles": cycle_names,
+        "gpu_s": gpu_s,
+        "cpu_s": cpu_s,
+        "report": report,
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        println!("adapter                         {}", gpu.adapter());
+        println!(
+            "designs x cycles                {n} x {} (seed {seed})",
+            cycles.len()
+        );
+        println!("gpu_s / cpu_s                   {gpu_s:.2} / {cpu_s:.2}");
+        println!("pairs compared (both feasible)  {}", report.compared);
+        println!(
+            "fuel rel. diff max / p99       {:.4} % / {:.4} %",
+            100.0 * report.fuel_rel_max,
+            100.0 * report.fuel_rel_p99
+        );
+        println!(
+            "within 0.5 % / within 2 %       {:.2} % / {:.2} %",
+            100.0 * report.within_half_pct,
+            100.0 * report.within_two_pct
+        );
+        println!("final SOC diff max              {:.5}", report.soc_diff_max);
+        println!(
+            "GPU |ΔSOC| beyond tolerance     {}",
+            report.gpu_soc_out_of_tolerance
+        );
+        println!(
+            "feasibility disagreements       {}",
+            report.feasibility_disagreements
+        );
     }
     Ok(())
 }

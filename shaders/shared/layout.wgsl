@@ -82,11 +82,11 @@ struct SweepParamsGpu {
     n_designs: u32,
     n_probes: u32,
     row_stride: u32,
-    _pad0: u32,
+    step_begin: u32,
     gamma_high_kg_s: f32,
     gamma_low_kg_s: f32,
-    _pad1: f32,
-    _pad2: f32,
+    step_end: u32,
+    _pad0: u32,
 }
 
 // Mirrors `ProbeGpu` in src/layout.rs.
@@ -97,12 +97,16 @@ struct ProbeGpu {
     tie_band_kg_s: f32,
 }
 
-// Mirrors `ProbeResultGpu` in src/layout.rs.
-struct ProbeResultGpu {
-    soc_final: f32,
+// Mirrors `ProbeStateGpu` in src/layout.rs.
+struct ProbeStateGpu {
+    soc: f32,
+    lambda: f32,
     fuel_kg: f32,
     battery_j: f32,
     stuck_step: i32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 const PI: f32 = 3.14159265358979;

@@ -2,7 +2,7 @@
 //! march per probe over the design's candidate table. (The reference, in f64, is
 //! `control::pmp::pmp_march`; this twin shows what the kernel computes, bit for bit in intent.)
 
-use crate::layout::{DesignGpu, ProbeGpu, ProbeResultGpu, StepGpu, SweepParamsGpu};
+use crate::layout::{DesignGpu, ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu};
 
 fn battery_ocv(d: &DesignGpu, soc: f32) -> f32 {
     d.bat_ocv_full_v - d.bat_ocv_slope_v * (1.0 - soc)
@@ -49,64 +49,71 @@ fn pmp_costate_rate(params: &SweepParamsGpu, d: &DesignGpu, soc: f32, lambda: f3
     rate
 }
 
-/// One invocation of the kernel.
+/// One invocation of the kernel: steps [step_begin, step_end) from `state`.
 pub fn pmp_sweep_probe(
     params: &SweepParamsGpu,
     designs: &[DesignGpu],
     steps: &[StepGpu],
     table: &[[f32; 2]],
     probe: &ProbeGpu,
-) -> ProbeResultGpu {
+    state: &ProbeStateGpu,
+) -> ProbeStateGpu {
     let d = &designs[probe.design as usize];
     let (n_steps, n_slots) = (params.n_steps as usize, params.n_slots as usize);
-    let mut soc = d.bat_soc_initial;
-    let mut lambda = probe.lambda0;
-    let mut fuel = 0.0f32;
-    let mut energy = 0.0f32;
-    let mut stuck = -1;
-    for (k, st) in steps.iter().enumerate().take(n_steps) {
+    let mut soc = state.soc;
+    let mut lambda = state.lambda;
+    let mut fuel = state.fuel_kg;
+    let mut energy = state.battery_j;
+    let mut stuck = state.stuck_step;
+    let (k0, k1) = (params.step_begin as usize, params.step_end as usize);
+    for (k, st) in steps.iter().enumerate().take(k1).skip(k0) {
+        if stuck >= 0 {
+            break;
+        }
         let dt = st.dt_s;
         let row = &table[(probe.design as usize * n_steps + k) * n_slots..][..n_slots];
         let u = battery_ocv(d, soc);
         let r = battery_resistance(d, soc);
-        let leaves = |rate: f32| {
-            let next = soc + rate * dt;
-            (next < d.bat_soc_min && rate < 0.0) || (next > d.bat_soc_max && rate > 0.0)
-        };
+        let leaves = |rate: f32| pmp_leaves_window(d, soc, rate, dt);
+        // Pass 1: least H within the window (and its argmin), and over all as the fallback.
         let (mut h_win, mut h_any) = (f32::INFINITY, f32::INFINITY);
-        for e in row {
-            if e[0] < 0.0 {
-                continue;
-            }
-            let Some(rate) = pmp_soc_rate(u, r, d.bat_capacity_c, e[1]) else {
+        let (mut arg_win, mut arg_any) = (0usize, 0usize);
+        for (s, e) in row.iter().enumerate() {
+            let Some(rate) = pmp_soc_rate(u, r, d.bat_capacity_c, e[1]).filter(|_| e[0] >= 0.0)
+            else {
                 continue;
             };
             let h = e[0] + lambda * rate;
-            h_any = h_any.min(h);
-            if !leaves(rate) {
-                h_win = h_win.min(h);
+            if h < h_any {
+                h_any = h;
+                arg_any = s;
+            }
+            if h < h_win && !leaves(rate) {
+                h_win = h;
+                arg_win = s;
             }
         }
         let use_window = h_win < f32::INFINITY;
-        let h_min = if use_window { h_win } else { h_any };
+        let (h_min, arg) = if use_window {
+            (h_win, arg_win)
+        } else {
+            (h_any, arg_any)
+        };
         if h_min == f32::INFINITY {
             stuck = k as i32;
-            break;
+            continue;
         }
-        let band = h_min + probe.tie_band_kg_s;
+        // Pass 2: among candidates within the tie band, the one moving SOC toward tie_soc. The
+        // band is at least a few f32 ulps of H; the argmin of pass 1 stands in otherwise.
+        let band = h_min + probe.tie_band_kg_s.max(4e-7 * h_min.abs());
         let up = soc < probe.tie_soc;
         let mut best: Option<(usize, f32)> = None;
         for (s, e) in row.iter().enumerate() {
-            if e[0] < 0.0 {
-                continue;
-            }
-            let Some(rate) = pmp_soc_rate(u, r, d.bat_capacity_c, e[1]) else {
+            let Some(rate) = pmp_soc_rate(u, r, d.bat_capacity_c, e[1]).filter(|_| e[0] >= 0.0)
+            else {
                 continue;
             };
-            if use_window && leaves(rate) {
-                continue;
-            }
-            if e[0] + lambda * rate > band {
+            if (use_window && leaves(rate)) || e[0] + lambda * rate > band {
                 continue;
             }
             let better = match best {
@@ -117,34 +124,49 @@ pub fn pmp_sweep_probe(
                 best = Some((s, rate));
             }
         }
-        let c = row[best
-            .expect("h_min is finite, so one candidate is in the band")
-            .0];
+        let c = row[best.map_or(arg, |b| b.0)];
         fuel += c[0] * dt;
         energy += c[1] * dt;
         lambda += dt * pmp_costate_rate(params, d, soc, lambda, c[1]);
         let i = battery_current(d, soc, c[1]).0;
         soc += dt * (-i / d.bat_capacity_c);
     }
-    ProbeResultGpu {
-        soc_final: soc,
+    ProbeStateGpu {
+        soc,
+        lambda,
         fuel_kg: fuel,
         battery_j: energy,
         stuck_step: stuck,
+        ..*state
     }
 }
 
-/// Every probe, as the dispatch runs them.
+/// Whether a candidate at SOC rate `rate` would carry SOC out of the window this step.
+fn pmp_leaves_window(d: &DesignGpu, soc: f32, rate: f32, dt: f32) -> bool {
+    let next = soc + rate * dt;
+    (next < d.bat_soc_min && rate < 0.0) || (next > d.bat_soc_max && rate > 0.0)
+}
+
+/// Every probe over the whole cycle (what the host's segmented dispatches add up to), from the
+/// designs' initial SOC.
 pub fn pmp_sweep(
     params: &SweepParamsGpu,
     designs: &[DesignGpu],
     steps: &[StepGpu],
     table: &[[f32; 2]],
     probes: &[ProbeGpu],
-) -> Vec<ProbeResultGpu> {
+) -> Vec<ProbeStateGpu> {
+    let whole = SweepParamsGpu {
+        step_begin: 0,
+        step_end: params.n_steps,
+        ..*params
+    };
     probes
         .iter()
-        .map(|p| pmp_sweep_probe(params, designs, steps, table, p))
+        .map(|p| {
+            let start = ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0);
+            pmp_sweep_probe(&whole, designs, steps, table, p, &start)
+        })
         .collect()
 }
 
@@ -194,11 +216,11 @@ mod tests {
                 n_designs: 1,
                 n_probes: 1,
                 row_stride: 0,
-                _pad0: 0,
+                step_begin: 0,
                 gamma_high_kg_s: opt.gamma_high_kg_s as f32,
                 gamma_low_kg_s: opt.gamma_low_kg_s as f32,
-                _pad1: 0.0,
-                _pad2: 0.0,
+                step_end: steps.len() as u32,
+                _pad0: 0,
             };
             let designs = [DesignGpu::from_vehicle(&v)];
             let gsteps: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
@@ -225,7 +247,7 @@ mod tests {
                     tie_soc: 0.7,
                     tie_band_kg_s: 1e-9,
                 };
-                let g = pmp_sweep_probe(&params, &designs, &gsteps, &table, &probe);
+                let g = pmp_sweep(&params, &designs, &gsteps, &table, &[probe])[0];
                 assert_eq!(g.stuck_step, -1);
                 assert!(
                     (f64::from(g.fuel_kg) / m.fuel_kg - 1.0).abs() < 2e-3,
@@ -234,9 +256,9 @@ mod tests {
                     m.fuel_kg
                 );
                 assert!(
-                    (f64::from(g.soc_final) - m.soc_final).abs() < 2e-3,
+                    (f64::from(g.soc) - m.soc_final).abs() < 2e-3,
                     "strings {strings} λ {lambda0}: {} vs {}",
-                    g.soc_final,
+                    g.soc,
                     m.soc_final
                 );
             }

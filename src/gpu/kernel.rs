@@ -1,0 +1,635 @@
+//! A small generic compute helper: one WGSL entry point, one bind group of buffers, one dispatch;
+//! plus buffer upload, readback and dispatch sizing.
+//!
+//! # Kernel conventions
+//!
+//! - Every binding lives in `@group(0)`, at `@binding(0..n)` in the order of the
+//!   [`Binding`]s given to [`ComputeKernel::new`] (and of the buffers given to
+//!   [`ComputeKernel::dispatch`]).
+//! - Buffers made here are padded (to a multiple of 4 bytes and at least 16 bytes, since wgpu
+//!   rejects zero-sized bindings), so a shader must take its item count from a uniform, never
+//!   from `arrayLength`.
+//! - Large dispatches are split over x and y by [`workgroups_for`]; the shader computes its
+//!   linear item index as `gid.x + gid.y * (num_workgroups.x * WORKGROUP_SIZE)` and returns when
+//!   it is at or past the item count:
+//!
+//! ```wgsl
+//! @compute @workgroup_size(64)
+//! fn main(@builtin(global_invocation_id) gid: vec3<u32>,
+//!         @builtin(num_workgroups) nwg: vec3<u32>) {
+//!     let i = gid.x + gid.y * (nwg.x * 64u);
+//!     if (i >= params.count) { return; }
+//!     // ...
+//! }
+//! ```
+
+use std::sync::mpsc;
+
+use bytemuck::Pod;
+use wgpu::util::DeviceExt;
+
+use super::device::{capture_errors, GpuContext, GpuError};
+
+/// Minimum size of every buffer made here, bytes (wgpu rejects zero-sized bindings).
+pub const MIN_BUFFER_BYTES: u64 = 16;
+
+/// How a kernel sees one buffer binding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Binding {
+    /// `var<uniform>`; the buffer needs `UNIFORM` usage (see [`uniform_buffer`]).
+    Uniform,
+    /// `var<storage, read>`; the buffer needs `STORAGE` usage (see [`storage_buffer`]).
+    ReadOnlyStorage,
+    /// `var<storage, read_write>`; the buffer needs `STORAGE` usage (see [`output_buffer`]).
+    Storage,
+}
+
+impl Binding {
+    fn layout_type(self) -> wgpu::BindingType {
+        let ty = match self {
+            Binding::Uniform => wgpu::BufferBindingType::Uniform,
+            Binding::ReadOnlyStorage => wgpu::BufferBindingType::Storage { read_only: true },
+            Binding::Storage => wgpu::BufferBindingType::Storage { read_only: false },
+        };
+        wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        }
+    }
+
+    fn usage(self) -> wgpu::BufferUsages {
+        match self {
+            Binding::Uniform => wgpu::BufferUsages::UNIFORM,
+            Binding::ReadOnlyStorage | Binding::Storage => wgpu::BufferUsages::STORAGE,
+        }
+    }
+}
+
+/// A compiled compute pipeline with its bind group layout (group 0, bindings `0..n`).
+#[derive(Debug)]
+pub struct ComputeKernel {
+    label: String,
+    bindings: Vec<Binding>,
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+}
+
+impl ComputeKernel {
+    /// Compile `wgsl_source` and build a pipeline for `entry_point` with `bindings` as
+    /// `@group(0) @binding(0..n)`.
+    ///
+    /// # Errors
+    /// [`GpuError::Shader`] with wgpu's (naga's) message when the source does not parse or
+    /// validate, the entry point is missing, the shader's bindings disagree with `bindings`, or
+    /// the backend cannot build the pipeline.
+    pub fn new(
+        ctx: &GpuContext,
+        label: &str,
+        wgsl_source: &str,
+        entry_point: &str,
+        bindings: &[Binding],
+    ) -> Result<Self, GpuError> {
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupLayoutEntry {
+                binding: i as u32,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: b.layout_type(),
+                count: None,
+            })
+            .collect();
+        let ((pipeline, layout), error) = capture_errors(&ctx.device, || {
+            // Bounds checks stay on; naga's forced loop bounding is turned off: every hevx
+            // kernel loop is a `for` over a count from its uniform, and with the bounding
+            // counter on, llvmpipe (lavapipe) ends the nested loops of pmp_sweep early.
+            let mut checks = wgpu::ShaderRuntimeChecks::checked();
+            checks.force_loop_bounding = false;
+            // SAFETY: the only check relaxed is loop bounding, and every loop of the kernels
+            // built here terminates (counted `for` loops over uniform sizes).
+            let module = unsafe {
+                ctx.device.create_shader_module_trusted(
+                    wgpu::ShaderModuleDescriptor {
+                        label: Some(label),
+                        source: wgpu::ShaderSource::Wgsl(wgsl_source.into()),
+                    },
+                    checks,
+                )
+            };
+            let layout = ctx
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some(label),
+                    entries: &entries,
+                });
+            let pipeline_layout =
+                ctx.device
+                    .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                        label: Some(label),
+                        bind_group_layouts: &[Some(&layout)],
+                        immediate_size: 0,
+                    });
+            let pipeline = ctx
+                .device
+                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&pipeline_layout),
+                    module: &module,
+                    entry_point: Some(entry_point),
+                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    cache: None,
+                });
+            (pipeline, layout)
+        });
+        if let Some(error) = error {
+            return Err(GpuError::Shader {
+                label: label.to_string(),
+                message: error.to_string(),
+            });
+        }
+        Ok(Self {
+            label: label.to_string(),
+            bindings: bindings.to_vec(),
+            pipeline,
+            layout,
+        })
+    }
+
+    /// The label given to [`ComputeKernel::new`].
+    pub fn label(&self) -> &str {
+        &self.label
+    }
+
+    /// The bindings, in `@binding` order.
+    pub fn bindings(&self) -> &[Binding] {
+        &self.bindings
+    }
+
+    /// The pipeline, for callers that encode several passes themselves.
+    pub fn pipeline(&self) -> &wgpu::ComputePipeline {
+        &self.pipeline
+    }
+
+    /// The layout of `@group(0)`, for callers that build their own bind groups.
+    pub fn bind_group_layout(&self) -> &wgpu::BindGroupLayout {
+        &self.layout
+    }
+
+    /// Encodes one dispatch per buffer set, in order, into a single command buffer and submits
+    /// it once: for a kernel run in many small segments (the per-submit cost dominates on a
+    /// software adapter). Each set is bound as in [`ComputeKernel::dispatch`].
+    ///
+    /// # Errors
+    /// [`GpuError::Dispatch`] when a set has the wrong number of buffers or wgpu rejects a bind
+    /// group, pass or the submission.
+    pub fn dispatch_sequence(
+        &self,
+        ctx: &GpuContext,
+        sets: &[Vec<&wgpu::Buffer>],
+        workgroups: [u32; 3],
+    ) -> Result<(), GpuError> {
+        let fail = |message: String| GpuError::Dispatch {
+            label: self.label.clone(),
+            message,
+        };
+        if let Some(bad) = sets.iter().find(|b| b.len() != self.bindings.len()) {
+            return Err(fail(format!(
+                "the kernel has {} bindings but a set has {} buffers",
+                self.bindings.len(),
+                bad.len()
+            )));
+        }
+        let ((), error) = capture_errors(&ctx.device, || {
+            let groups: Vec<wgpu::BindGroup> = sets
+                .iter()
+                .map(|buffers| {
+                    let entries: Vec<wgpu::BindGroupEntry> = buffers
+                        .iter()
+                        .enumerate()
+                        .map(|(i, b)| wgpu::BindGroupEntry {
+                            binding: i as u32,
+                            resource: b.as_entire_binding(),
+                        })
+                        .collect();
+                    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some(&self.label),
+                        layout: &self.layout,
+                        entries: &entries,
+                    })
+                })
+                .collect();
+            let mut encoder = ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some(&self.label),
+                });
+            for g in &groups {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(&self.label),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, g, &[]);
+                pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
+            }
+            ctx.queue.submit([encoder.finish()]);
+        });
+        match error {
+            Some(error) => Err(fail(error.to_string())),
+            None => Ok(()),
+        }
+    }
+
+    /// Bind `buffers` (whole, in binding order), encode one compute pass of `workgroups` and
+    /// submit it. Does not wait: [`read_buffer`] waits for the work before copying.
+    ///
+    /// # Errors
+    /// [`GpuError::Dispatch`] when the number of buffers or a buffer's usage does not match the
+    /// bindings, a workgroup count exceeds `max_compute_workgroups_per_dimension`, or wgpu
+    /// rejects the bind group, pass or submission (e.g. a buffer smaller than the shader's
+    /// struct, or larger than `max_storage_buffer_binding_size`).
+    pub fn dispatch(
+        &self,
+        ctx: &GpuContext,
+        buffers: &[&wgpu::Buffer],
+        workgroups: [u32; 3],
+    ) -> Result<(), GpuError> {
+        let fail = |message: String| GpuError::Dispatch {
+            label: self.label.clone(),
+            message,
+        };
+        if buffers.len() != self.bindings.len() {
+            return Err(fail(format!(
+                "the kernel has {} bindings but {} buffers were given",
+                self.bindings.len(),
+                buffers.len()
+            )));
+        }
+        for (i, (buffer, binding)) in buffers.iter().zip(&self.bindings).enumerate() {
+            if !buffer.usage().contains(binding.usage()) {
+                return Err(fail(format!(
+                    "binding {i} is {binding:?} but its buffer has usage {:?}",
+                    buffer.usage()
+                )));
+            }
+        }
+        let max = ctx.limits.max_compute_workgroups_per_dimension;
+        if workgroups.iter().any(|&n| n > max) {
+            return Err(fail(format!(
+                "workgroups {workgroups:?} exceed max_compute_workgroups_per_dimension = {max} \
+                 (size dispatches with workgroups_for)"
+            )));
+        }
+        let ((), error) = capture_errors(&ctx.device, || {
+            let entries: Vec<wgpu::BindGroupEntry> = buffers
+                .iter()
+                .enumerate()
+                .map(|(i, b)| wgpu::BindGroupEntry {
+                    binding: i as u32,
+                    resource: b.as_entire_binding(),
+                })
+                .collect();
+            let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(&self.label),
+                layout: &self.layout,
+                entries: &entries,
+            });
+            let mut encoder = ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some(&self.label),
+                });
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(&self.label),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, &bind_group, &[]);
+                pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
+            }
+            ctx.queue.submit([encoder.finish()]);
+        });
+        match error {
+            Some(error) => Err(fail(error.to_string())),
+            None => Ok(()),
+        }
+    }
+}
+
+/// `bytes` rounded up to a multiple of 4 and to at least [`MIN_BUFFER_BYTES`].
+fn padded(bytes: u64) -> u64 {
+    bytes
+        .div_ceil(wgpu::COPY_BUFFER_ALIGNMENT)
+        .saturating_mul(wgpu::COPY_BUFFER_ALIGNMENT)
+        .max(MIN_BUFFER_BYTES)
+}
+
+fn check_size(ctx: &GpuContext, label: &str, bytes: u64) {
+    assert!(
+        bytes <= ctx.limits.max_buffer_size,
+        "buffer `{label}` of {bytes} bytes exceeds max_buffer_size = {} on {} \
+         (size chunks with max_items_per_binding)",
+        ctx.limits.max_buffer_size,
+        ctx.label()
+    );
+}
+
+fn init_buffer(
+    ctx: &GpuContext,
+    label: &str,
+    contents: &[u8],
+    usage: wgpu::BufferUsages,
+) -> wgpu::Buffer {
+    let size = padded(contents.len() as u64);
+    check_size(ctx, label, size);
+    if size == contents.len() as u64 {
+        return ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage,
+            });
+    }
+    let mut bytes = contents.to_vec();
+    bytes.resize(size as usize, 0);
+    ctx.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: &bytes,
+            usage,
+        })
+}
+
+/// A storage buffer holding `data` (`STORAGE | COPY_SRC | COPY_DST`), padded to at least
+/// [`MIN_BUFFER_BYTES`]; an empty slice gives a zeroed minimum-size buffer.
+///
+/// # Panics
+/// When the padded size exceeds `limits.max_buffer_size` (size inputs with
+/// [`max_items_per_binding`]).
+pub fn storage_buffer<T: Pod>(ctx: &GpuContext, label: &str, data: &[T]) -> wgpu::Buffer {
+    init_buffer(
+        ctx,
+        label,
+        bytemuck::cast_slice(data),
+        wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+    )
+}
+
+/// A uniform buffer holding `value` (`UNIFORM | COPY_DST`, so it can be rewritten with
+/// `queue.write_buffer`), padded to at least [`MIN_BUFFER_BYTES`]. The Rust struct must match
+/// the WGSL struct's layout (16-byte alignment rules of the uniform address space).
+pub fn uniform_buffer<T: Pod>(ctx: &GpuContext, label: &str, value: &T) -> wgpu::Buffer {
+    init_buffer(
+        ctx,
+        label,
+        bytemuck::bytes_of(value),
+        wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+    )
+}
+
+/// A zeroed storage buffer of `bytes` (padded as above) for a kernel to write
+/// (`STORAGE | COPY_SRC | COPY_DST`: read back with [`read_buffer`], cleared or rewritten for
+/// reuse).
+///
+/// # Panics
+/// When the padded size exceeds `limits.max_buffer_size`.
+pub fn output_buffer(ctx: &GpuContext, label: &str, bytes: u64) -> wgpu::Buffer {
+    let size = padded(bytes);
+    check_size(ctx, label, size);
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size,
+        usage: wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST,
+        // wgpu zero-initialises every buffer that is not mapped at creation.
+        mapped_at_creation: false,
+    })
+}
+
+/// Copy the first `count` items of type `T` out of `buffer` (which needs `COPY_SRC`): copies to
+/// a `MAP_READ` staging buffer, waits for the device (and so for every dispatch submitted
+/// before), maps and copies out.
+///
+/// # Errors
+/// [`GpuError::Readback`] when `buffer` is too small or lacks `COPY_SRC`, or the copy, wait or
+/// map fails.
+pub fn read_buffer<T: Pod>(
+    ctx: &GpuContext,
+    buffer: &wgpu::Buffer,
+    count: usize,
+) -> Result<Vec<T>, GpuError> {
+    let fail = |message: String| GpuError::Readback {
+        buffer_bytes: buffer.size(),
+        message,
+    };
+    let item = std::mem::size_of::<T>() as u64;
+    let bytes = (count as u64)
+        .checked_mul(item)
+        .ok_or_else(|| fail(format!("{count} items of {item} bytes overflow u64")))?;
+    let mut out = vec![T::zeroed(); count];
+    if bytes == 0 {
+        return Ok(out);
+    }
+    let copy = bytes.div_ceil(wgpu::COPY_BUFFER_ALIGNMENT) * wgpu::COPY_BUFFER_ALIGNMENT;
+    if copy > buffer.size() {
+        return Err(fail(format!(
+            "{count} items of {item} bytes need {bytes} bytes"
+        )));
+    }
+    if !buffer.usage().contains(wgpu::BufferUsages::COPY_SRC) {
+        return Err(fail(format!(
+            "the buffer lacks COPY_SRC (usage {:?})",
+            buffer.usage()
+        )));
+    }
+    let (staging, error) = capture_errors(&ctx.device, || {
+        let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("hevx readback"),
+            size: copy,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("hevx readback"),
+            });
+        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, copy);
+        ctx.queue.submit([encoder.finish()]);
+        staging
+    });
+    if let Some(error) = error {
+        return Err(fail(format!("copy to the staging buffer: {error}")));
+    }
+    let (sender, receiver) = mpsc::channel();
+    staging.map_async(wgpu::MapMode::Read, .., move |result| {
+        // The receiver outlives the poll below; a send error cannot happen.
+        let _ = sender.send(result);
+    });
+    ctx.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| fail(format!("waiting for the device: {e}")))?;
+    receiver
+        .recv()
+        .map_err(|_| fail("the map callback never ran".to_string()))?
+        .map_err(|e| fail(format!("mapping the staging buffer: {e}")))?;
+    {
+        let view = staging
+            .get_mapped_range(..)
+            .map_err(|e| fail(format!("viewing the mapped staging buffer: {e}")))?;
+        bytemuck::cast_slice_mut::<T, u8>(&mut out).copy_from_slice(&view[..bytes as usize]);
+    }
+    staging.unmap();
+    Ok(out)
+}
+
+/// How many items of `bytes_per_item` fit one storage binding on this device: the smaller of
+/// `max_storage_buffer_binding_size` and `max_buffer_size`, divided by the item size (an item
+/// size of 0 counts as 1).
+pub fn max_items_per_binding(ctx: &GpuContext, bytes_per_item: u64) -> u64 {
+    let bytes = ctx
+        .limits
+        .max_storage_buffer_binding_size
+        .min(ctx.limits.max_buffer_size);
+    bytes / bytes_per_item.max(1)
+}
+
+/// The dispatch size for `items` invocations of a kernel declaring
+/// `@workgroup_size(workgroup_size)` on this device: `[n, 1, 1]` while
+/// `n = ceil(items / workgroup_size)` fits `max_compute_workgroups_per_dimension`, otherwise
+/// split over x and y (see [`split_workgroups`]). The shader computes its linear index as
+/// `gid.x + gid.y * (num_workgroups.x * workgroup_size)` and bounds-checks it.
+///
+/// # Errors
+/// [`GpuError::Workgroups`] when `workgroup_size` is 0 or exceeds
+/// `max_compute_workgroup_size_x` / `max_compute_invocations_per_workgroup`, or the split does
+/// not fit (see [`split_workgroups`]).
+pub fn workgroups_for(
+    ctx: &GpuContext,
+    items: u32,
+    workgroup_size: u32,
+) -> Result<[u32; 3], GpuError> {
+    let max_size = ctx
+        .limits
+        .max_compute_workgroup_size_x
+        .min(ctx.limits.max_compute_invocations_per_workgroup);
+    if workgroup_size > max_size {
+        return Err(GpuError::Workgroups {
+            items,
+            workgroup_size,
+            reason: format!("the device allows at most {max_size} invocations per workgroup in x"),
+        });
+    }
+    split_workgroups(
+        items,
+        workgroup_size,
+        ctx.limits.max_compute_workgroups_per_dimension,
+    )
+}
+
+/// The pure arithmetic of [`workgroups_for`], for a given `max_per_dimension`.
+///
+/// With `n = ceil(items / workgroup_size)` workgroups: `[n, 1, 1]` when `n <= max_per_dimension`;
+/// otherwise `y = ceil(n / max_per_dimension)` rows of `x = ceil(n / y)` workgroups (balanced, so
+/// at most `y - 1` workgroups are idle). `items == 0` gives `[0, 1, 1]` (an empty dispatch, valid
+/// in WebGPU).
+///
+/// # Errors
+/// [`GpuError::Workgroups`] when `workgroup_size` or `max_per_dimension` is 0, `y` would exceed
+/// `max_per_dimension`, or the linear index `x * y * workgroup_size` would overflow `u32`.
+pub fn split_workgroups(
+    items: u32,
+    workgroup_size: u32,
+    max_per_dimension: u32,
+) -> Result<[u32; 3], GpuError> {
+    let fail = |reason: String| GpuError::Workgroups {
+        items,
+        workgroup_size,
+        reason,
+    };
+    if workgroup_size == 0 {
+        return Err(fail("the workgroup size is 0".to_string()));
+    }
+    if max_per_dimension == 0 {
+        return Err(fail(
+            "max_compute_workgroups_per_dimension is 0".to_string(),
+        ));
+    }
+    let groups = items.div_ceil(workgroup_size);
+    if groups <= max_per_dimension {
+        return Ok([groups, 1, 1]);
+    }
+    let y = groups.div_ceil(max_per_dimension);
+    if y > max_per_dimension {
+        return Err(fail(format!(
+            "{groups} workgroups exceed {max_per_dimension} x {max_per_dimension}"
+        )));
+    }
+    let x = groups.div_ceil(y);
+    let invocations = u64::from(x) * u64::from(y) * u64::from(workgroup_size);
+    if invocations > u64::from(u32::MAX) {
+        return Err(fail(format!(
+            "{x} x {y} workgroups of {workgroup_size} overflow the u32 linear index"
+        )));
+    }
+    Ok([x, y, 1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn padding_is_at_least_16_and_a_multiple_of_4() {
+        assert_eq!(padded(0), 16);
+        assert_eq!(padded(3), 16);
+        assert_eq!(padded(16), 16);
+        assert_eq!(padded(17), 20);
+        assert_eq!(padded(1 << 30), 1 << 30);
+    }
+
+    #[test]
+    fn small_dispatches_stay_one_dimensional() {
+        assert_eq!(split_workgroups(0, 64, 65535).unwrap(), [0, 1, 1]);
+        assert_eq!(split_workgroups(1, 64, 65535).unwrap(), [1, 1, 1]);
+        assert_eq!(split_workgroups(64, 64, 65535).unwrap(), [1, 1, 1]);
+        assert_eq!(split_workgroups(65, 64, 65535).unwrap(), [2, 1, 1]);
+        assert_eq!(split_workgroups(300_000, 64, 65535).unwrap(), [4688, 1, 1]);
+    }
+
+    #[test]
+    fn large_dispatches_split_over_y_and_cover_every_item() {
+        for (items, size, max) in [
+            (300_000, 64, 1000),
+            (300_000, 64, 70),
+            (65535 * 256 + 1, 256, 65535),
+            (u32::MAX / 2, 256, 65535),
+            (1_000_003, 1, 1024),
+        ] {
+            let [x, y, z] = split_workgroups(items, size, max).unwrap();
+            assert!(
+                x <= max && y <= max && z == 1,
+                "{items} {size} {max}: {x} {y}"
+            );
+            assert!(y > 1, "{items} {size} {max}: expected a 2-D split");
+            let covered = u64::from(x) * u64::from(y) * u64::from(size);
+            assert!(covered >= u64::from(items), "{items}: covers {covered}");
+            // Balanced: fewer than one row of whole workgroups is idle.
+            let groups = u64::from(items.div_ceil(size));
+            assert!(u64::from(x) * u64::from(y) - groups < u64::from(y));
+        }
+    }
+
+    #[test]
+    fn impossible_dispatches_are_errors() {
+        let err = split_workgroups(1000, 1, 10).unwrap_err().to_string();
+        assert!(err.contains("exceed 10 x 10"), "{err}");
+        assert!(split_workgroups(10, 0, 10).is_err());
+        assert!(split_workgroups(10, 1, 0).is_err());
+        assert!(split_workgroups(u32::MAX, 1, 65535).is_err());
+    }
+}

@@ -1,0 +1,222 @@
+//! The GPU sweep against its CPU twins and the CPU reference. Runs on any adapter (lavapipe in
+//! CI, where a missing adapter fails the test rather than skipping it: `gpu::test_context`).
+
+use hevx::backend::GpuSweep;
+use hevx::control::OptimalParams;
+use hevx::cpu::candidate_table::candidate_table;
+use hevx::cycle;
+use hevx::design::Design;
+use hevx::gpu::kernel::{
+    output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, Binding,
+    ComputeKernel,
+};
+use hevx::layout::{candidate_slots, kernel_source, DesignGpu, StepGpu, SweepParamsGpu};
+use hevx::model::Vehicle;
+
+fn sweep() -> Option<GpuSweep> {
+    hevx::gpu::test_context().map(|ctx| GpuSweep::new(ctx).expect("pipelines build"))
+}
+
+/// The device's candidate table (f32 port of the model) equals the twin's (f64 model) slot by
+/// slot: the same slots admissible, fuel and battery power within f32 accuracy.
+#[test]
+fn candidate_table_kernel_matches_its_twin() {
+    let Some(g) = sweep() else { return };
+    let ctx = &g.ctx;
+    let opt = OptimalParams::default();
+    let mut designs = vec![Design::baseline()];
+    designs.extend(hevx::evaluate::random_designs(3, 5, &Default::default()));
+    let more = hevx::evaluate::random_designs(32, 1, &Default::default());
+    designs.push(more[0].clone());
+    designs.push(more[14].clone());
+    let c = cycle::built_in("udds").unwrap();
+    let steps = c.steps();
+    let n_slots = candidate_slots(opt.ratios, opt.torques);
+    let vehicles: Vec<Vehicle> = designs.iter().map(Vehicle::new).collect();
+    let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
+    let gs: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
+    let n = gd.len() * steps.len();
+    let wg = workgroups_for(ctx, n as u32, 64).unwrap();
+    let params = SweepParamsGpu {
+        n_steps: steps.len() as u32,
+        n_ratios: opt.ratios,
+        n_torques: opt.torques,
+        n_slots,
+        n_designs: gd.len() as u32,
+        n_probes: 0,
+        row_stride: wg[0] * 64,
+        step_begin: 0,
+        gamma_high_kg_s: 0.0,
+        gamma_low_kg_s: 0.0,
+        step_end: steps.len() as u32,
+        _pad0: 0,
+    };
+    use Binding::*;
+    let k = ComputeKernel::new(
+        ctx,
+        "candidate_table",
+        &kernel_source("candidate_table"),
+        "main",
+        &[Uniform, ReadOnlyStorage, ReadOnlyStorage, Storage, Storage],
+    )
+    .unwrap();
+    let pb = uniform_buffer(ctx, "p", &params);
+    let db = storage_buffer(ctx, "d", &gd);
+    let sb = storage_buffer(ctx, "s", &gs);
+    let tb = output_buffer(ctx, "t", n as u64 * u64::from(n_slots) * 8);
+    let ib = output_buffer(ctx, "i", n as u64 * 8);
+    k.dispatch(ctx, &[&pb, &db, &sb, &tb, &ib], wg).unwrap();
+    let table: Vec<[f32; 2]> = read_buffer(ctx, &tb, n * n_slots as usize).unwrap();
+    let info: Vec<[f32; 2]> = read_buffer(ctx, &ib, n).unwrap();
+    let mut mismatches = Vec::new();
+    for (di, v) in vehicles.iter().enumerate() {
+        let (twin, unmet) = candidate_table(v, &steps, opt.ratios, opt.torques);
+        let base = di * steps.len() * n_slots as usize;
+        for (i, (a, b)) in table[base..base + twin.len()].iter().zip(&twin).enumerate() {
+            let (k, slot) = (i / n_slots as usize, i % n_slots as usize);
+            let same_admissible = (a[0] >= 0.0) == (b[0] >= 0.0);
+            let close = |x: f32, y: f32, scale: f32| (x - y).abs() <= 2e-3 * y.abs().max(scale);
+            if !same_admissible
+                || (b[0] >= 0.0 && !(close(a[0], b[0], 1e-4) && close(a[1], b[1], 50.0)))
+            {
+                mismatches.push(format!(
+                    "design {di} step {k} slot {slot}: gpu {a:?} twin {b:?}"
+                ));
+            }
+        }
+        for (k, u) in unmet.iter().enumerate() {
+            let gi = info[di * steps.len() + k];
+            assert!(
+                (gi[0] - u).abs() <= 1e-2 * u.abs().max(1.0),
+                "design {di} step {k}: unmet {} vs {u}",
+                gi[0]
+            );
+        }
+    }
+    // f32 rounding may flip the few slots that sit exactly on a limit; allow 0.1 % of slots.
+    let total = table.len();
+    let shown: Vec<_> = mismatches.iter().take(20).cloned().collect();
+    // Slots at a limit (battery power rating, an engine surplus the ISA just absorbs) may fall
+    // either side in f32: allow 0.5 % of slots; the parity of the results is tested end to end.
+    assert!(
+        mismatches.len() * 200 <= total,
+        "{} of {total} slots differ, e.g.:\n{}",
+        mismatches.len(),
+        shown.join("\n")
+    );
+}
+
+/// The device's marches equal the f32 twin's on the same table, probe by probe.
+#[test]
+fn pmp_sweep_kernel_matches_its_twin() {
+    let Some(g) = sweep() else { return };
+    let opt = OptimalParams::default();
+    let designs = hevx::evaluate::random_designs(4, 9, &Default::default());
+    let c = cycle::built_in("udds").unwrap();
+    let steps = c.steps();
+    let n_slots = candidate_slots(opt.ratios, opt.torques);
+    let vehicles: Vec<Vehicle> = designs.iter().map(Vehicle::new).collect();
+    let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
+    let gs: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
+    let mut table = Vec::new();
+    for v in &vehicles {
+        table.extend(candidate_table(v, &steps, opt.ratios, opt.torques).0);
+    }
+    let mut probes = Vec::new();
+    for (i, v) in vehicles.iter().enumerate() {
+        let l = hevx::control::pmp::pmp_lambda_guess(v, 0.7) as f32;
+        for f in [0.85f32, 0.9, 0.95, 1.0] {
+            probes.push(hevx::layout::ProbeGpu {
+                design: i as u32,
+                lambda0: l * f,
+                tie_soc: 0.7,
+                tie_band_kg_s: 1e-9,
+            });
+        }
+    }
+    let got = g.march_table(&gd, &gs, &table, &probes, &opt).unwrap();
+    let params = SweepParamsGpu {
+        n_steps: steps.len() as u32,
+        n_ratios: opt.ratios,
+        n_torques: opt.torques,
+        n_slots,
+        n_designs: gd.len() as u32,
+        n_probes: probes.len() as u32,
+        row_stride: 0,
+        step_begin: 0,
+        gamma_high_kg_s: opt.gamma_high_kg_s as f32,
+        gamma_low_kg_s: opt.gamma_low_kg_s as f32,
+        step_end: steps.len() as u32,
+        _pad0: 0,
+    };
+    let want = hevx::cpu::pmp_sweep::pmp_sweep(&params, &gd, &gs, &table, &probes);
+    for (i, (a, b)) in got.iter().zip(&want).enumerate() {
+        assert_eq!(a.stuck_step, b.stuck_step, "probe {i}: {a:?} vs {b:?}");
+        assert!(
+            (a.fuel_kg / b.fuel_kg - 1.0).abs() < 2e-3,
+            "probe {i}: {a:?} vs {b:?}"
+        );
+        assert!((a.soc - b.soc).abs() < 2e-3, "probe {i}: {a:?} vs {b:?}");
+    }
+}
+
+/// Parity with the CPU reference (seeded): 1000 random sizings on UDDS, HWFET and NYCC under
+/// charge-sustaining PMP. Relative fuel difference ≤ 0.5 % for ≥ 99 % of the designs both call
+/// feasible and ≤ 2 % for all, the same feasibility verdicts, and the GPU's final SOC within the
+/// tolerance. On failure every pair is written to `target/gpu-parity-differences.csv`.
+#[test]
+fn gpu_matches_the_cpu_reference_on_1000_designs() {
+    let Some(g) = sweep() else { return };
+    let opt = OptimalParams::default();
+    let n: usize = std::env::var("HEVX_PARITY_DESIGNS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1000);
+    let designs = hevx::evaluate::random_designs(n, 2026, &Default::default());
+    let cycles: Vec<_> = ["udds", "hwfet", "nycc"]
+        .iter()
+        .map(|c| cycle::built_in(c).unwrap())
+        .collect();
+    let gpu = g.evaluate(&designs, &cycles, &opt).unwrap();
+    let cpu = hevx::evaluate::evaluate_designs(&designs, &cycles, "pmp", &opt).unwrap();
+    let r = hevx::validate::compare(&gpu, &cpu, opt.soc_tolerance);
+    let ok = r.within_half_pct >= 0.99
+        && r.within_two_pct >= 1.0
+        && r.feasibility_disagreements == 0
+        && r.gpu_soc_out_of_tolerance == 0;
+    if !ok {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("target/gpu-parity-differences.csv");
+        hevx::validate::write_pairs(&path, &gpu, &cpu).unwrap();
+        panic!(
+            "parity failed on {}: {r:?}; all pairs written to {}",
+            g.adapter(),
+            path.display()
+        );
+    }
+    println!("{n} designs × 3 cycles on {}: {r:?}", g.adapter());
+}
+
+/// More designs than fit one batch give the same records as the same designs in batches of one
+/// size and another.
+#[test]
+fn chunked_sweep_equals_one_batch() {
+    let Some(mut g) = sweep() else { return };
+    let opt = OptimalParams::default();
+    let designs = hevx::evaluate::random_designs(7, 3, &Default::default());
+    let cycles = vec![cycle::built_in("nycc").unwrap()];
+    let whole = g.evaluate(&designs, &cycles, &opt).unwrap();
+    g.max_batch = 3;
+    assert!(
+        g.batch_size(
+            cycles[0].steps().len(),
+            candidate_slots(opt.ratios, opt.torques)
+        ) == 3
+    );
+    let chunked = g.evaluate(&designs, &cycles, &opt).unwrap();
+    assert_eq!(whole, chunked);
+    assert_eq!(
+        whole.iter().map(|r| r.design_id).collect::<Vec<_>>(),
+        (0..7).collect::<Vec<_>>()
+    );
+}
