@@ -44,7 +44,7 @@ fn pmp_leaves_window(d: DesignGpu, soc: f32, rate: f32, dt: f32) -> bool {
     return (next < d.bat_soc_min && rate < 0.0) || (next > d.bat_soc_max && rate > 0.0);
 }
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(8)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let pi = gid.x + gid.y * params.row_stride;
     if pi >= params.n_probes {

@@ -38,8 +38,11 @@ pub enum Backend {
     Cpu,
 }
 
-/// Workgroup size of both kernels (their `@workgroup_size`).
+/// Workgroup size of `candidate_table` (its `@workgroup_size`).
 const WORKGROUP: u32 = 64;
+/// Workgroup size of `pmp_sweep`: small, because a round may hold only a few probes and a
+/// software adapter runs each workgroup on one thread.
+const SWEEP_WORKGROUP: u32 = 8;
 /// Most designs in one batch, whatever the binding limit allows (keeps memory bounded).
 const MAX_BATCH: usize = 4096;
 
@@ -386,7 +389,7 @@ impl GpuSweep {
         n_slots: u32,
     ) -> Result<Vec<ProbeStateGpu>> {
         let ctx = &self.ctx;
-        let wg = workgroups_for(ctx, probes.len() as u32, WORKGROUP).map_err(gpu_err)?;
+        let wg = workgroups_for(ctx, probes.len() as u32, SWEEP_WORKGROUP).map_err(gpu_err)?;
         let probes_buf = storage_buffer(ctx, "probes", probes);
         let start: Vec<ProbeStateGpu> = probes
             .iter()
@@ -406,7 +409,7 @@ impl GpuSweep {
                         n_slots,
                         gdesigns.len(),
                         probes.len(),
-                        wg[0] * WORKGROUP,
+                        wg[0] * SWEEP_WORKGROUP,
                     )
                 };
                 uniform_buffer(ctx, "sweep params", &p)
