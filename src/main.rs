@@ -48,6 +48,12 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Drive one design through a manoeuvre or a drive cycle in the low-frequency dynamic model
+    /// (seed §4.2) and report fuel, performance and driveability.
+    Drive(hevx::dynamic::cli::DriveArgs),
+    /// Seed Table 5.2 for a design (the hard-acceleration manoeuvre under each rate limit) and
+    /// the driveline resonances beside seed Table B.2.
+    DriveTable(hevx::dynamic::cli::DriveTableArgs),
     /// List the GPU adapters wgpu sees, with backend, device type and limits.
     Adapters {
         /// Print JSON instead of a table.
@@ -188,6 +194,8 @@ fn run(cli: Cli) -> Result<()> {
             trace,
         } => cmd_simulate(&design, &cycle, &controller, &optimal.params(), json, trace),
         Command::Adapters { json } => hevx::gpu::cli::adapters(json),
+        Command::Drive(args) => hevx::dynamic::cli::run(args),
+        Command::DriveTable(args) => hevx::dynamic::cli::run_table(args),
         Command::Validate {
             designs,
             cycles,

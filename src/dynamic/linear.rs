@@ -1,0 +1,599 @@
+//! Linearisation of the dynamic model and its eigenvalues: the driveline resonances of seed
+//! App. B.2 (Table B.2: 2.45–7.46 Hz with the converter locked, 3.90–8.51 Hz open).
+//!
+//! The Jacobian ∂f/∂x of [`derivatives`] is taken by central differences at a steady operating
+//! point (road load at constant speed, mode frozen, inputs held, the production delay left out),
+//! over the mechanical states — crankshaft, CVT secondary, driveshaft torque and vehicle speed —
+//! as the seed's frequency analysis is of the driveline alone (Figs B.9–B.10); the nonlinear
+//! damper enters through its slope, D1 at zero twist rate, the seed's "linear approximation".
+//! Eigenvalues come from a small dense solver written here: balancing, reduction to upper
+//! Hessenberg form by stabilised elementary similarity transforms, and the Francis double-shift
+//! QR iteration (the EISPACK `balanc`/`elmhes`/`hqr` sequence). The resonances are swept over the
+//! CVT ratio range with the crankshaft at a fixed speed: in steady cruise with the converter
+//! locked, at launch (multiplication mode, speed ratio 0.5) with it open.
+
+// The eigenvalue routines keep the index form of the classical algorithms they follow.
+#![allow(clippy::needless_range_loop)]
+
+use serde::Serialize;
+
+use crate::model::cvt::{cvt_primary_torque, cvt_ratio_grid, cvt_secondary_torque};
+use crate::model::final_drive::{final_drive_input_torque, final_drive_output_torque};
+use crate::model::road::road_resistance_force;
+
+use super::engine::{air_request_for_torque, manifold_pressure_for_flow};
+use super::torque_converter::TcMode;
+use super::vehicle::{derivatives, ix, Discrete, DynVehicle, Inputs, State};
+
+/// The mechanical states of the resonance analysis.
+pub const MECHANICAL: [usize; 4] = [ix::W_E, ix::W_S, ix::T_DS, ix::V];
+
+/// Eigenvalues (re, im) of a real square matrix (row-major rows). Err when the QR iteration does
+/// not converge.
+pub fn eigenvalues(a: &[Vec<f64>]) -> Result<Vec<(f64, f64)>, String> {
+    let n = a.len();
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    if a.iter().any(|r| r.len() != n) {
+        return Err("matrix is not square".into());
+    }
+    // 1-based copy, as the classical algorithms are written.
+    let mut m = vec![vec![0.0; n + 1]; n + 1];
+    for i in 0..n {
+        for j in 0..n {
+            if !a[i][j].is_finite() {
+                return Err(format!("matrix entry ({i}, {j}) is not finite"));
+            }
+            m[i + 1][j + 1] = a[i][j];
+        }
+    }
+    balance(&mut m, n);
+    hessenberg(&mut m, n);
+    for i in 1..=n {
+        for j in 1..=n {
+            if i > j + 1 {
+                m[i][j] = 0.0;
+            }
+        }
+    }
+    hqr(&mut m, n)
+}
+
+fn balance(a: &mut [Vec<f64>], n: usize) {
+    const RADIX: f64 = 2.0;
+    let sqrdx = RADIX * RADIX;
+    let mut done = false;
+    while !done {
+        done = true;
+        for i in 1..=n {
+            let (mut r, mut c) = (0.0, 0.0);
+            for j in 1..=n {
+                if j != i {
+                    c += a[j][i].abs();
+                    r += a[i][j].abs();
+                }
+            }
+            if c != 0.0 && r != 0.0 {
+                let mut g = r / RADIX;
+                let mut f = 1.0;
+                let s = c + r;
+                while c < g {
+                    f *= RADIX;
+                    c *= sqrdx;
+                }
+                g = r * RADIX;
+                while c > g {
+                    f /= RADIX;
+                    c /= sqrdx;
+                }
+                if (c + r) / f < 0.95 * s {
+                    done = false;
+                    let g = 1.0 / f;
+                    for j in 1..=n {
+                        a[i][j] *= g;
+                    }
+                    for row in a.iter_mut().take(n + 1).skip(1) {
+                        row[i] *= f;
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn hessenberg(a: &mut [Vec<f64>], n: usize) {
+    for m in 2..n {
+        let mut x: f64 = 0.0;
+        let mut i = m;
+        for j in m..=n {
+            if a[j][m - 1].abs() > x.abs() {
+                x = a[j][m - 1];
+                i = j;
+            }
+        }
+        if i != m {
+            for j in (m - 1)..=n {
+                let t = a[i][j];
+                a[i][j] = a[m][j];
+                a[m][j] = t;
+            }
+            for row in a.iter_mut().take(n + 1).skip(1) {
+                row.swap(i, m);
+            }
+        }
+        if x != 0.0 {
+            for i in (m + 1)..=n {
+                let mut y = a[i][m - 1];
+                if y != 0.0 {
+                    y /= x;
+                    a[i][m - 1] = y;
+                    for j in m..=n {
+                        a[i][j] -= y * a[m][j];
+                    }
+                    for row in a.iter_mut().take(n + 1).skip(1) {
+                        row[m] += y * row[i];
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn sign(a: f64, b: f64) -> f64 {
+    if b >= 0.0 {
+        a.abs()
+    } else {
+        -a.abs()
+    }
+}
+
+#[allow(clippy::many_single_char_names, unused_assignments)]
+fn hqr(a: &mut [Vec<f64>], n: usize) -> Result<Vec<(f64, f64)>, String> {
+    let mut wr = vec![0.0; n + 1];
+    let mut wi = vec![0.0; n + 1];
+    let mut anorm = 0.0;
+    for i in 1..=n {
+        for j in i.saturating_sub(1).max(1)..=n {
+            anorm += a[i][j].abs();
+        }
+    }
+    let mut nn = n;
+    let mut t = 0.0;
+    let (mut p, mut q, mut r, mut s, mut w, mut x, mut y, mut z) =
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    while nn >= 1 {
+        let mut its = 0;
+        loop {
+            let mut l = nn;
+            while l >= 2 {
+                s = a[l - 1][l - 1].abs() + a[l][l].abs();
+                if s == 0.0 {
+                    s = anorm;
+                }
+                if a[l][l - 1].abs() + s == s {
+                    a[l][l - 1] = 0.0;
+                    break;
+                }
+                l -= 1;
+            }
+            x = a[nn][nn];
+            if l == nn {
+                wr[nn] = x + t;
+                wi[nn] = 0.0;
+                nn -= 1;
+                break;
+            }
+            y = a[nn - 1][nn - 1];
+            w = a[nn][nn - 1] * a[nn - 1][nn];
+            if l == nn - 1 {
+                p = 0.5 * (y - x);
+                q = p * p + w;
+                z = q.abs().sqrt();
+                x += t;
+                if q >= 0.0 {
+                    z = p + sign(z, p);
+                    wr[nn - 1] = x + z;
+                    wr[nn] = x + z;
+                    if z != 0.0 {
+                        wr[nn] = x - w / z;
+                    }
+                    wi[nn - 1] = 0.0;
+                    wi[nn] = 0.0;
+                } else {
+                    wr[nn - 1] = x + p;
+                    wr[nn] = x + p;
+                    wi[nn - 1] = -z;
+                    wi[nn] = z;
+                }
+                if nn < 2 {
+                    nn = 0;
+                } else {
+                    nn -= 2;
+                }
+                break;
+            }
+            if its == 60 {
+                return Err("eigenvalue QR iteration did not converge".into());
+            }
+            if its == 10 || its == 20 || its == 40 {
+                t += x;
+                for i in 1..=nn {
+                    a[i][i] -= x;
+                }
+                s = a[nn][nn - 1].abs() + a[nn - 1][nn - 2].abs();
+                x = 0.75 * s;
+                y = x;
+                w = -0.4375 * s * s;
+            }
+            its += 1;
+            let mut m = nn - 2;
+            loop {
+                z = a[m][m];
+                r = x - z;
+                s = y - z;
+                p = (r * s - w) / a[m + 1][m] + a[m][m + 1];
+                q = a[m + 1][m + 1] - z - r - s;
+                r = a[m + 2][m + 1];
+                s = p.abs() + q.abs() + r.abs();
+                p /= s;
+                q /= s;
+                r /= s;
+                if m == l {
+                    break;
+                }
+                let u = a[m][m - 1].abs() * (q.abs() + r.abs());
+                let v = p.abs() * (a[m - 1][m - 1].abs() + z.abs() + a[m + 1][m + 1].abs());
+                if u + v == v {
+                    break;
+                }
+                m -= 1;
+            }
+            for i in (m + 2)..=nn {
+                a[i][i - 2] = 0.0;
+                if i != m + 2 {
+                    a[i][i - 3] = 0.0;
+                }
+            }
+            let mut k = m;
+            while k < nn {
+                if k != m {
+                    p = a[k][k - 1];
+                    q = a[k + 1][k - 1];
+                    r = 0.0;
+                    if k != nn - 1 {
+                        r = a[k + 2][k - 1];
+                    }
+                    x = p.abs() + q.abs() + r.abs();
+                    if x != 0.0 {
+                        p /= x;
+                        q /= x;
+                        r /= x;
+                    }
+                }
+                s = sign((p * p + q * q + r * r).sqrt(), p);
+                if s != 0.0 {
+                    if k == m {
+                        if l != m {
+                            a[k][k - 1] = -a[k][k - 1];
+                        }
+                    } else {
+                        a[k][k - 1] = -s * x;
+                    }
+                    p += s;
+                    x = p / s;
+                    y = q / s;
+                    z = r / s;
+                    q /= p;
+                    r /= p;
+                    for j in k..=nn {
+                        p = a[k][j] + q * a[k + 1][j];
+                        if k != nn - 1 {
+                            p += r * a[k + 2][j];
+                            a[k + 2][j] -= p * z;
+                        }
+                        a[k + 1][j] -= p * y;
+                        a[k][j] -= p * x;
+                    }
+                    let mmin = if nn < k + 3 { nn } else { k + 3 };
+                    for i in l..=mmin {
+                        p = x * a[i][k] + y * a[i][k + 1];
+                        if k != nn - 1 {
+                            p += z * a[i][k + 2];
+                            a[i][k + 2] -= p * r;
+                        }
+                        a[i][k + 1] -= p * q;
+                        a[i][k] -= p;
+                    }
+                }
+                k += 1;
+            }
+            if l >= nn - 1 {
+                break;
+            }
+        }
+    }
+    Ok((1..=n).map(|i| (wr[i], wi[i])).collect())
+}
+
+/// A steady operating point: state, held inputs and frozen mode.
+#[derive(Debug, Clone, Copy)]
+pub struct OperatingPoint {
+    pub state: State,
+    pub inputs: Inputs,
+    pub discrete: Discrete,
+}
+
+/// Speed ratio of the open converter at its operating points, –: multiplication mode, where an
+/// open converter runs (launch; above the lockup speed it is locked).
+pub const OPEN_SPEED_RATIO: f64 = 0.5;
+
+/// An operating point at CVT ratio `ratio` on the level, ISA and brakes idle. Locked: steady
+/// cruise with the crankshaft at `omega` rad/s, road load carried by the engine, the shaft
+/// twisted to the road-load torque. Open: the pump at `omega` and the turbine at
+/// [`OPEN_SPEED_RATIO`] of it (a launch), the engine holding the pump torque, the shaft carrying
+/// the turbine's torque (the vehicle accelerates; the Jacobian does not need a rest point).
+pub fn operating_point(v: &DynVehicle, tc: TcMode, ratio: f64, omega: f64) -> OperatingPoint {
+    let qs = &v.qs;
+    let fd = &qs.final_drive;
+    let radius = qs.road.wheel_radius_m;
+    let slip = qs.torque_converter.slip_radps;
+    let (w_e, w_t, t_pump, t_wheel) = if tc == TcMode::Locked {
+        let w_t = omega - slip;
+        let speed = w_t * radius / (ratio * fd.ratio);
+        let t_wheel = road_resistance_force(&qs.road, speed, 0.0) * radius;
+        let t_turbine = cvt_primary_torque(&qs.cvt, ratio, final_drive_input_torque(fd, t_wheel));
+        (omega, w_t, t_turbine, t_wheel)
+    } else {
+        let w_t = OPEN_SPEED_RATIO * omega;
+        let (t_p, t_t) = super::torque_converter::tc_fluid_torques(&v.tc, omega, w_t);
+        let t_wheel = final_drive_output_torque(fd, cvt_secondary_torque(&qs.cvt, ratio, t_t));
+        (omega, w_t, t_p, t_wheel)
+    };
+    let speed = w_t * radius / (ratio * fd.ratio);
+    let air = air_request_for_torque(&v.engine, w_e, t_pump);
+    let mut x = [0.0; ix::N];
+    x[ix::M_TH] = air;
+    x[ix::P_M] = manifold_pressure_for_flow(&v.engine, w_e, air);
+    x[ix::W_E] = w_e;
+    x[ix::RATIO] = ratio;
+    x[ix::W_S] = w_t / ratio;
+    x[ix::T_DS] = t_wheel;
+    x[ix::V] = speed;
+    x[ix::SOC] = qs.battery.soc_initial;
+    x[ix::ENGAGE] = if tc == TcMode::Locked { 1.0 } else { 0.0 };
+    OperatingPoint {
+        state: State(x),
+        inputs: Inputs {
+            air_req_kg_s: air,
+            isa_torque_req_nm: 0.0,
+            ratio_req: ratio,
+            brake_torque_req_nm: 0.0,
+            lockup: tc == TcMode::Locked,
+            engine_on: true,
+            fuel_cut: false,
+            grade: 0.0,
+        },
+        discrete: Discrete {
+            tc,
+            slip_sign: 1.0,
+            running: true,
+            injecting: true,
+        },
+    }
+}
+
+/// Jacobian ∂ẋ_i/∂x_j over the states `idx` at `op` (central differences), row-major.
+pub fn jacobian(v: &DynVehicle, op: &OperatingPoint, idx: &[usize]) -> Vec<Vec<f64>> {
+    let f = |s: &State| derivatives(v, s, &op.inputs, &op.discrete, None).dx;
+    let mut jac = vec![vec![0.0; idx.len()]; idx.len()];
+    for (c, &j) in idx.iter().enumerate() {
+        let x0 = op.state.0[j];
+        let h = 1e-6 * x0.abs().max(1.0);
+        let mut sp = op.state;
+        let mut sm = op.state;
+        sp.0[j] = x0 + h;
+        sm.0[j] = x0 - h;
+        let (fp, fm) = (f(&sp), f(&sm));
+        for (r, &i) in idx.iter().enumerate() {
+            jac[r][c] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+    jac
+}
+
+/// An oscillatory mode: one eigenvalue pair σ ± iω.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Mode {
+    /// Damped frequency ω/2π, Hz.
+    pub freq_hz: f64,
+    /// Undamped natural frequency |λ|/2π, Hz.
+    pub natural_freq_hz: f64,
+    /// Damping ratio −σ/|λ|, –.
+    pub damping_ratio: f64,
+}
+
+/// The oscillatory modes (im > 0) of a set of eigenvalues, lowest frequency first.
+pub fn modes(eig: &[(f64, f64)]) -> Vec<Mode> {
+    let mut m: Vec<Mode> = eig
+        .iter()
+        .filter(|e| e.1 > 1e-9)
+        .map(|&(re, im)| {
+            let mag = (re * re + im * im).sqrt();
+            Mode {
+                freq_hz: im / (2.0 * std::f64::consts::PI),
+                natural_freq_hz: mag / (2.0 * std::f64::consts::PI),
+                damping_ratio: -re / mag,
+            }
+        })
+        .collect();
+    m.sort_by(|a, b| a.freq_hz.total_cmp(&b.freq_hz));
+    m
+}
+
+/// The driveline modes of the mechanical states at an operating point.
+pub fn driveline_modes(v: &DynVehicle, op: &OperatingPoint) -> Result<Vec<Mode>, String> {
+    Ok(modes(&eigenvalues(&jacobian(v, op, &MECHANICAL))?))
+}
+
+/// One row of the resonance sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResonanceRow {
+    pub tc_mode: TcMode,
+    pub cvt_ratio: f64,
+    pub speed_mps: f64,
+    pub crank_speed_radps: f64,
+    pub modes: Vec<Mode>,
+}
+
+/// Resonances over `n` CVT ratios across the range, the crankshaft (locked) or pump (open) at
+/// `omega` rad/s.
+pub fn resonance_sweep(
+    v: &DynVehicle,
+    tc: TcMode,
+    n: u32,
+    omega: f64,
+) -> Result<Vec<ResonanceRow>, String> {
+    let cvt = &v.qs.cvt;
+    (0..n)
+        .map(|i| {
+            let r = cvt_ratio_grid(cvt.ratio_min, cvt.ratio_max, n, i);
+            let op = operating_point(v, tc, r, omega);
+            Ok(ResonanceRow {
+                tc_mode: tc,
+                cvt_ratio: r,
+                speed_mps: op.state.0[ix::V],
+                crank_speed_radps: op.state.0[ix::W_E],
+                modes: driveline_modes(v, &op)?,
+            })
+        })
+        .collect()
+}
+
+/// Lowest and highest damped frequency of the first (driveline) mode over a sweep, Hz.
+pub fn resonance_range(rows: &[ResonanceRow]) -> Option<(f64, f64)> {
+    let f: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| r.modes.first().map(|m| m.freq_hz))
+        .collect();
+    if f.is_empty() {
+        return None;
+    }
+    Some((
+        f.iter().copied().fold(f64::INFINITY, f64::min),
+        f.iter().copied().fold(0.0, f64::max),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sorted(mut e: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+        e.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        e
+    }
+
+    #[test]
+    fn eigenvalues_of_a_companion_matrix() {
+        // (x − 1)(x − 2)(x + 3)(x² + 2x + 5): roots 1, 2, −3, −1 ± 2i.
+        let roots = [
+            (1.0, 0.0),
+            (2.0, 0.0),
+            (-3.0, 0.0),
+            (-1.0, 2.0),
+            (-1.0, -2.0),
+        ];
+        // Coefficients of Π(x − r) by repeated multiplication (complex pairs combined).
+        let mut c = vec![1.0];
+        let mut mul = |f: &[f64]| {
+            let mut out = vec![0.0; c.len() + f.len() - 1];
+            for (i, a) in c.iter().enumerate() {
+                for (j, b) in f.iter().enumerate() {
+                    out[i + j] += a * b;
+                }
+            }
+            c = out;
+        };
+        mul(&[1.0, -1.0]);
+        mul(&[1.0, -2.0]);
+        mul(&[1.0, 3.0]);
+        mul(&[1.0, 2.0, 5.0]);
+        let n = c.len() - 1;
+        let mut a = vec![vec![0.0; n]; n];
+        for j in 0..n {
+            a[0][j] = -c[j + 1];
+        }
+        for i in 1..n {
+            a[i][i - 1] = 1.0;
+        }
+        let got = sorted(eigenvalues(&a).unwrap());
+        let want = sorted(roots.to_vec());
+        for (g, w) in got.iter().zip(&want) {
+            assert!(
+                (g.0 - w.0).abs() < 1e-9 && (g.1 - w.1).abs() < 1e-9,
+                "{g:?} vs {w:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn eigenvalues_of_badly_scaled_and_block_matrices() {
+        // A two-mass oscillator in SI with very different scales: x = [ω1, ω2, T_spring],
+        // J1 ω1' = −T, J2 ω2' = T, T' = K(ω1 − ω2). Eigenvalues 0 and ±i·√(K(1/J1 + 1/J2)).
+        let (j1, j2, k): (f64, f64, f64) = (0.68, 139.3, 2300.0);
+        let a = vec![
+            vec![0.0, 0.0, -1.0 / j1],
+            vec![0.0, 0.0, 1.0 / j2],
+            vec![k, -k, 0.0],
+        ];
+        let w = (k * (1.0 / j1 + 1.0 / j2)).sqrt();
+        let m = modes(&eigenvalues(&a).unwrap());
+        assert_eq!(m.len(), 1);
+        assert!((m[0].freq_hz - w / (2.0 * std::f64::consts::PI)).abs() < 1e-9);
+        // Trace and determinant of a general matrix are the sum and product of its eigenvalues.
+        let b = vec![
+            vec![4.0, -2.0, 1.0, 0.5],
+            vec![3.0, 6.0, -4.0, 2.0],
+            vec![2.0, 1.0, 8.0, -1.0],
+            vec![0.1, 5.0, 2.0, -3.0],
+        ];
+        let e = eigenvalues(&b).unwrap();
+        let tr: f64 = e.iter().map(|z| z.0).sum();
+        assert!((tr - 15.0).abs() < 1e-9, "{tr}");
+        let (mut pr, mut pi) = (1.0, 0.0);
+        for &(re, im) in &e {
+            let nr = pr * re - pi * im;
+            pi = pr * im + pi * re;
+            pr = nr;
+        }
+        // det(b) by cofactor expansion, computed independently below.
+        let det = det4(&b);
+        assert!((pr - det).abs() < 1e-8 * det.abs() && pi.abs() < 1e-8 * det.abs());
+    }
+
+    fn det3(m: [[f64; 3]; 3]) -> f64 {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    }
+
+    fn det4(b: &[Vec<f64>]) -> f64 {
+        let mut d = 0.0;
+        for c in 0..4 {
+            let mut minor = [[0.0; 3]; 3];
+            for i in 1..4 {
+                let mut cc = 0;
+                for j in 0..4 {
+                    if j != c {
+                        minor[i - 1][cc] = b[i][j];
+                        cc += 1;
+                    }
+                }
+            }
+            let s = if c % 2 == 0 { 1.0 } else { -1.0 };
+            d += s * b[0][c] * det3(minor);
+        }
+        d
+    }
+}
