@@ -17,6 +17,7 @@ pub mod layout;
 pub mod model;
 pub mod plot;
 pub mod sim;
+pub mod sweep;
 pub mod trace;
 pub mod units;
 pub mod validate;

@@ -54,6 +54,42 @@ enum Command {
     /// Seed Table 5.2 for a design (the hard-acceleration manoeuvre under each rate limit) and
     /// the driveline resonances beside seed Table B.2.
     DriveTable(hevx::dynamic::cli::DriveTableArgs),
+    /// Run a design-space sweep (a sweep file), writing one Parquet part per chunk of designs;
+    /// resumable, shardable, stoppable with Ctrl-C after the chunk in progress.
+    Sweep {
+        /// Sweep file (TOML).
+        file: PathBuf,
+        /// Where to evaluate: auto (a GPU adapter if there is one), gpu or cpu.
+        #[arg(long, value_enum, default_value = "auto")]
+        backend: Backend,
+        /// Use wgpu's fallback (software) adapter.
+        #[arg(long)]
+        fallback_adapter: bool,
+        /// Output folder (default: results/<sweep file stem>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Take a deterministic share K of N (1-based), e.g. 2/8 for a Slurm array task.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Carry on after the last complete part of an earlier run.
+        #[arg(long)]
+        resume: bool,
+        /// Evaluate at most this many designs (of this shard).
+        #[arg(long)]
+        limit: Option<usize>,
+        /// Print the run summary as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Join the parts of sweep output folders (the shards of one sweep) into one Parquet file.
+    Merge {
+        /// Output folders of `hevx sweep`.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The merged Parquet file.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// List the GPU adapters wgpu sees, with backend, device type and limits.
     Adapters {
         /// Print JSON instead of a table.
@@ -194,6 +230,30 @@ fn run(cli: Cli) -> Result<()> {
             trace,
         } => cmd_simulate(&design, &cycle, &controller, &optimal.params(), json, trace),
         Command::Adapters { json } => hevx::gpu::cli::adapters(json),
+        Command::Sweep {
+            file,
+            backend,
+            fallback_adapter,
+            out,
+            shard,
+            resume,
+            limit,
+            json,
+        } => cmd_sweep(
+            &file,
+            backend,
+            fallback_adapter,
+            out,
+            shard,
+            resume,
+            limit,
+            json,
+        ),
+        Command::Merge { dirs, out } => {
+            let n = hevx::sweep::merge(&dirs, &out)?;
+            println!("{n} designs merged into {}", out.display());
+            Ok(())
+        }
         Command::Drive(args) => hevx::dynamic::cli::run(args),
         Command::DriveTable(args) => hevx::dynamic::cli::run_table(args),
         Command::Validate {
@@ -570,6 +630,79 @@ fn cmd_validate(
         println!(
             "feasibility disagreements       {}",
             report.feasibility_disagreements
+        );
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn cmd_sweep(
+    file: &std::path::Path,
+    backend: Backend,
+    fallback_adapter: bool,
+    out: Option<PathBuf>,
+    shard: Option<String>,
+    resume: bool,
+    limit: Option<usize>,
+    json: bool,
+) -> Result<()> {
+    let sweep = hevx::sweep::Sweep::from_file(file)?;
+    let shard = shard.as_deref().map(hevx::sweep::parse_shard).transpose()?;
+    let out = out.unwrap_or_else(|| {
+        PathBuf::from("results").join(
+            file.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "sweep".into()),
+        )
+    });
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second Ctrl-C kills at once; parts are written atomically either way.
+        let _ = ctrlc::set_handler(move || {
+            if stop.swap(true, std::sync::atomic::Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+            eprintln!("stopping after the chunk in progress (Ctrl-C again to quit now); resume with --resume");
+        });
+    }
+    eprintln!(
+        "{}: {} designs x {} cycles, controller {}, chunks of {}",
+        file.display(),
+        sweep.len(),
+        sweep.cycles.len(),
+        sweep.controller,
+        sweep.chunk_designs
+    );
+    let opts = hevx::sweep::RunOptions {
+        backend,
+        choice: hevx::gpu::device::AdapterChoice::from_env(fallback_adapter),
+        out,
+        shard,
+        resume,
+        limit,
+        stop,
+    };
+    let s = hevx::sweep::run_sweep(&sweep, &opts)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+    } else {
+        println!(
+            "{} of {} chunks written ({} already there), {} designs of {} in this shard, {:.1} s, {} -> {}",
+            s.chunks_written,
+            s.chunks,
+            s.chunks_skipped,
+            s.designs_this_shard,
+            s.designs_total,
+            s.wall_s,
+            s.backend,
+            s.out.display()
+        );
+    }
+    if s.interrupted {
+        anyhow::bail!(
+            "interrupted: {} chunks left; run again with --resume",
+            s.chunks - s.chunks_written - s.chunks_skipped
         );
     }
     Ok(())

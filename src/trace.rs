@@ -16,52 +16,70 @@ pub enum ColumnData {
     Bool(Vec<bool>),
     U32(Vec<u32>),
     Str(Vec<String>),
+    /// Nullable numbers (null where a value does not exist, e.g. an mpg with no fuel burnt).
+    OptF64(Vec<Option<f64>>),
+    /// Nullable text.
+    OptStr(Vec<Option<String>>),
 }
 
 /// A table as named columns, in order.
 pub struct Table {
-    pub columns: Vec<(&'static str, ColumnData)>,
+    pub columns: Vec<(String, ColumnData)>,
 }
 
 impl Table {
+    /// A table from (name, column) pairs.
+    pub fn named(columns: Vec<(&str, ColumnData)>) -> Table {
+        Table {
+            columns: columns
+                .into_iter()
+                .map(|(n, c)| (n.to_string(), c))
+                .collect(),
+        }
+    }
+
     /// The trace's columns. Names carry their units; `tc_state` is 0 locked, 1 open
     /// (multiplication), 2 open (coupling), 3 disengaged.
     pub fn from_trace(rows: &[TraceRow]) -> Table {
         let f = |g: fn(&TraceRow) -> f64| ColumnData::F64(rows.iter().map(g).collect());
         let b = |g: fn(&TraceRow) -> bool| ColumnData::Bool(rows.iter().map(g).collect());
+        let columns: Vec<(&str, ColumnData)> = vec![
+            ("time_s", f(|r| r.time_s)),
+            ("speed_mps", f(|r| r.speed_mps)),
+            ("accel_mps2", f(|r| r.accel_mps2)),
+            ("grade", f(|r| r.grade)),
+            ("wheel_torque_nm", f(|r| r.wheel_torque_nm)),
+            (
+                "mode",
+                ColumnData::Str(rows.iter().map(|r| r.mode.to_string()).collect()),
+            ),
+            ("cvt_ratio", f(|r| r.cvt_ratio)),
+            (
+                "tc_state",
+                ColumnData::U32(rows.iter().map(|r| r.tc_state as u32).collect()),
+            ),
+            ("crank_speed_radps", f(|r| r.crank_speed_radps)),
+            ("crank_torque_request_nm", f(|r| r.crank_torque_request_nm)),
+            ("engine_on", b(|r| r.engine_on)),
+            ("engine_speed_radps", f(|r| r.engine_speed_radps)),
+            ("engine_torque_nm", f(|r| r.engine_torque_nm)),
+            ("fuel_rate_kg_s", f(|r| r.fuel_rate_kg_s)),
+            ("isa_torque_nm", f(|r| r.isa_torque_nm)),
+            ("isa_power_w", f(|r| r.isa_power_w)),
+            ("battery_power_w", f(|r| r.battery_power_w)),
+            ("battery_current_a", f(|r| r.battery_current_a)),
+            ("soc", f(|r| r.soc)),
+            ("brake_torque_nm", f(|r| r.brake_torque_nm)),
+            ("unmet_torque_nm", f(|r| r.unmet_torque_nm)),
+            ("feasible", b(|r| r.feasible)),
+            ("lambda_kg", f(|r| r.lambda_kg)),
+            ("hamiltonian_kg_s", f(|r| r.hamiltonian_kg_s)),
+        ];
         Table {
-            columns: vec![
-                ("time_s", f(|r| r.time_s)),
-                ("speed_mps", f(|r| r.speed_mps)),
-                ("accel_mps2", f(|r| r.accel_mps2)),
-                ("grade", f(|r| r.grade)),
-                ("wheel_torque_nm", f(|r| r.wheel_torque_nm)),
-                (
-                    "mode",
-                    ColumnData::Str(rows.iter().map(|r| r.mode.to_string()).collect()),
-                ),
-                ("cvt_ratio", f(|r| r.cvt_ratio)),
-                (
-                    "tc_state",
-                    ColumnData::U32(rows.iter().map(|r| r.tc_state as u32).collect()),
-                ),
-                ("crank_speed_radps", f(|r| r.crank_speed_radps)),
-                ("crank_torque_request_nm", f(|r| r.crank_torque_request_nm)),
-                ("engine_on", b(|r| r.engine_on)),
-                ("engine_speed_radps", f(|r| r.engine_speed_radps)),
-                ("engine_torque_nm", f(|r| r.engine_torque_nm)),
-                ("fuel_rate_kg_s", f(|r| r.fuel_rate_kg_s)),
-                ("isa_torque_nm", f(|r| r.isa_torque_nm)),
-                ("isa_power_w", f(|r| r.isa_power_w)),
-                ("battery_power_w", f(|r| r.battery_power_w)),
-                ("battery_current_a", f(|r| r.battery_current_a)),
-                ("soc", f(|r| r.soc)),
-                ("brake_torque_nm", f(|r| r.brake_torque_nm)),
-                ("unmet_torque_nm", f(|r| r.unmet_torque_nm)),
-                ("feasible", b(|r| r.feasible)),
-                ("lambda_kg", f(|r| r.lambda_kg)),
-                ("hamiltonian_kg_s", f(|r| r.hamiltonian_kg_s)),
-            ],
+            columns: columns
+                .into_iter()
+                .map(|(n, c)| (n.to_string(), c))
+                .collect(),
         }
     }
 
@@ -71,6 +89,8 @@ impl Table {
             ColumnData::Bool(v) => v.len(),
             ColumnData::U32(v) => v.len(),
             ColumnData::Str(v) => v.len(),
+            ColumnData::OptF64(v) => v.len(),
+            ColumnData::OptStr(v) => v.len(),
         })
     }
 
@@ -80,12 +100,14 @@ impl Table {
             .columns
             .iter()
             .map(|(name, c)| {
-                let name: PlSmallStr = (*name).into();
+                let name: PlSmallStr = name.as_str().into();
                 match c {
                     ColumnData::F64(v) => Column::new(name, v),
                     ColumnData::Bool(v) => Column::new(name, v),
                     ColumnData::U32(v) => Column::new(name, v),
                     ColumnData::Str(v) => Column::new(name, v),
+                    ColumnData::OptF64(v) => Column::new(name, v),
+                    ColumnData::OptStr(v) => Column::new(name, v),
                 }
             })
             .collect();
@@ -93,7 +115,7 @@ impl Table {
     }
 
     fn write_csv(&self, w: &mut impl Write) -> std::io::Result<()> {
-        let names: Vec<&str> = self.columns.iter().map(|(n, _)| *n).collect();
+        let names: Vec<&str> = self.columns.iter().map(|(n, _)| n.as_str()).collect();
         writeln!(w, "{}", names.join(","))?;
         for i in 0..self.height() {
             for (j, (_, c)) in self.columns.iter().enumerate() {
@@ -104,7 +126,16 @@ impl Table {
                     ColumnData::F64(v) => write!(w, "{}", v[i])?,
                     ColumnData::Bool(v) => write!(w, "{}", v[i])?,
                     ColumnData::U32(v) => write!(w, "{}", v[i])?,
-                    ColumnData::Str(v) => write!(w, "{}", v[i])?,
+                    ColumnData::Str(v) => write!(w, "{}", csv_field(&v[i]))?,
+                    ColumnData::OptF64(v) => match v[i] {
+                        Some(x) => write!(w, "{x}")?,
+                        None => {}
+                    },
+                    ColumnData::OptStr(v) => {
+                        if let Some(x) = &v[i] {
+                            write!(w, "{}", csv_field(x))?
+                        }
+                    }
                 }
             }
             w.write_all(b"\n")?;
@@ -137,8 +168,26 @@ impl Format {
     }
 }
 
+/// A CSV field, quoted when it holds a comma, quote or newline.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
 /// Writes `table` to `path` (format from its extension) through a temporary file and a rename.
 pub fn write_table(table: &Table, path: &Path) -> Result<()> {
+    write_table_with_metadata(table, path, &[])
+}
+
+/// [`write_table`] with file-level key/value metadata (Parquet only; ignored for CSV).
+pub fn write_table_with_metadata(
+    table: &Table,
+    path: &Path,
+    metadata: &[(String, String)],
+) -> Result<()> {
     let format = Format::from_path(path)?;
     atomic_write(path, |file| match format {
         Format::Csv => {
@@ -148,7 +197,10 @@ pub fn write_table(table: &Table, path: &Path) -> Result<()> {
         }
         Format::Parquet => {
             let mut df = table.to_dataframe().map_err(std::io::Error::other)?;
+            let kv =
+                (!metadata.is_empty()).then(|| KeyValueMetadata::from_static(metadata.to_vec()));
             ParquetWriter::new(file)
+                .with_key_value_metadata(kv)
                 .finish(&mut df)
                 .map(|_| ())
                 .map_err(std::io::Error::other)

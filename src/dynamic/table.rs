@@ -253,47 +253,45 @@ pub fn table_table(runs: &[LimitRun]) -> Table {
     let f = |g: &dyn Fn(&TableRow) -> Option<f64>| {
         ColumnData::F64(rows.iter().map(|r| g(r).unwrap_or(f64::NAN)).collect())
     };
-    Table {
-        columns: vec![
-            (
-                "row",
-                ColumnData::Str(rows.iter().map(|r| r.row.clone()).collect()),
+    Table::named(vec![
+        (
+            "row",
+            ColumnData::Str(rows.iter().map(|r| r.row.clone()).collect()),
+        ),
+        (
+            "limits",
+            ColumnData::Str(rows.iter().map(|r| r.limits.clone()).collect()),
+        ),
+        ("mpg", f(&|r| r.mpg)),
+        ("mpg_soc_corrected", f(&|r| r.mpg_soc_corrected)),
+        ("accel_0_60_s", f(&|r| r.accel_0_60_s)),
+        ("top_speed_mph", f(&|r| Some(r.top_speed_mph))),
+        ("stopping_distance_m", f(&|r| r.stopping_distance_m)),
+        ("accel_peak_m_s2", f(&|r| Some(r.accel_peak_m_s2))),
+        ("decel_peak_m_s2", f(&|r| Some(r.decel_peak_m_s2))),
+        ("mtvv_m_s2", f(&|r| Some(r.mtvv_m_s2))),
+        ("vdv_m_s1_75", f(&|r| Some(r.vdv_m_s1_75))),
+        ("rms_m_s2", f(&|r| Some(r.rms_m_s2))),
+        ("jerk_max_m_s3", f(&|r| Some(r.jerk_max_m_s3))),
+        ("jerk_min_m_s3", f(&|r| Some(r.jerk_min_m_s3))),
+        (
+            "seed_fuel_economy",
+            ColumnData::Str(
+                rows.iter()
+                    .map(|r| r.seed_fuel_economy.unwrap_or("").to_string())
+                    .collect(),
             ),
-            (
-                "limits",
-                ColumnData::Str(rows.iter().map(|r| r.limits.clone()).collect()),
-            ),
-            ("mpg", f(&|r| r.mpg)),
-            ("mpg_soc_corrected", f(&|r| r.mpg_soc_corrected)),
-            ("accel_0_60_s", f(&|r| r.accel_0_60_s)),
-            ("top_speed_mph", f(&|r| Some(r.top_speed_mph))),
-            ("stopping_distance_m", f(&|r| r.stopping_distance_m)),
-            ("accel_peak_m_s2", f(&|r| Some(r.accel_peak_m_s2))),
-            ("decel_peak_m_s2", f(&|r| Some(r.decel_peak_m_s2))),
-            ("mtvv_m_s2", f(&|r| Some(r.mtvv_m_s2))),
-            ("vdv_m_s1_75", f(&|r| Some(r.vdv_m_s1_75))),
-            ("rms_m_s2", f(&|r| Some(r.rms_m_s2))),
-            ("jerk_max_m_s3", f(&|r| Some(r.jerk_max_m_s3))),
-            ("jerk_min_m_s3", f(&|r| Some(r.jerk_min_m_s3))),
-            (
-                "seed_fuel_economy",
-                ColumnData::Str(
-                    rows.iter()
-                        .map(|r| r.seed_fuel_economy.unwrap_or("").to_string())
-                        .collect(),
-                ),
-            ),
-            ("seed_mpg", f(&|r| r.seed_mpg)),
-            ("seed_accel_0_60_s", f(&|r| r.seed_accel_0_60_s)),
-            ("seed_top_speed_mph", f(&|r| r.seed_top_speed_mph)),
-            (
-                "seed_stopping_distance_m",
-                f(&|r| r.seed_stopping_distance_m),
-            ),
-            ("seed_accel_peak_m_s2", f(&|r| r.seed_accel_peak_m_s2)),
-            ("seed_decel_peak_m_s2", f(&|r| r.seed_decel_peak_m_s2)),
-            ("seed_vdv_m_s1_75", f(&|r| r.seed_vdv_m_s1_75)),
-            ("seed_rms_m_s2", f(&|r| r.seed_rms_m_s2)),
-        ],
-    }
+        ),
+        ("seed_mpg", f(&|r| r.seed_mpg)),
+        ("seed_accel_0_60_s", f(&|r| r.seed_accel_0_60_s)),
+        ("seed_top_speed_mph", f(&|r| r.seed_top_speed_mph)),
+        (
+            "seed_stopping_distance_m",
+            f(&|r| r.seed_stopping_distance_m),
+        ),
+        ("seed_accel_peak_m_s2", f(&|r| r.seed_accel_peak_m_s2)),
+        ("seed_decel_peak_m_s2", f(&|r| r.seed_decel_peak_m_s2)),
+        ("seed_vdv_m_s1_75", f(&|r| r.seed_vdv_m_s1_75)),
+        ("seed_rms_m_s2", f(&|r| r.seed_rms_m_s2)),
+    ])
 }
