@@ -15,6 +15,8 @@ pub mod evaluate;
 pub mod gpu;
 pub mod layout;
 pub mod model;
+pub mod pareto;
+pub mod perf;
 pub mod plot;
 pub mod sim;
 pub mod sweep;

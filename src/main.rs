@@ -81,6 +81,36 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Performance metrics of one design (MODEL.md §8): 0–60, 30–50, 50–70 mph, top speed,
+    /// gradeability, towing, 60–0 mph stopping distance.
+    Perf {
+        /// Design file (TOML).
+        #[arg(long)]
+        design: PathBuf,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Non-dominated fronts of a sweep's results (Parquet), written with a `rank` column.
+    Pareto {
+        /// Results Parquet (e.g. from `hevx merge`).
+        file: PathBuf,
+        /// Objectives, comma-separated, each max:COLUMN or min:COLUMN.
+        #[arg(long, default_value = "max:mpg_combined,min:accel_0_60_s")]
+        objectives: String,
+        /// Keep only rows matching, e.g. "engine.displacement_l <= 2.0 and udds_mpg > 40".
+        #[arg(long)]
+        filter: Option<String>,
+        /// Ranked output (default: <input stem>.pareto.parquet beside the input).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// SVG plot of the first two objectives: all designs, the front, the baseline.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Print the summary as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Join the parts of sweep output folders (the shards of one sweep) into one Parquet file.
     Merge {
         /// Output folders of `hevx sweep`.
@@ -247,6 +277,22 @@ fn run(cli: Cli) -> Result<()> {
             shard,
             resume,
             limit,
+            json,
+        ),
+        Command::Perf { design, json } => hevx::perf::perf_cli(&design, json),
+        Command::Pareto {
+            file,
+            objectives,
+            filter,
+            out,
+            plot,
+            json,
+        } => hevx::pareto::run_pareto(
+            &file,
+            &objectives,
+            filter.as_deref(),
+            out.as_deref(),
+            plot.as_deref(),
             json,
         ),
         Command::Merge { dirs, out } => {

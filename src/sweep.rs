@@ -225,7 +225,7 @@ impl Sweep {
             sampling,
             chunk_designs: file.chunk_designs,
         };
-        if s.len() == 0 {
+        if s.is_empty() {
             return Err(err(path, "axes", "the sweep has zero designs"));
         }
         Ok(s)
@@ -356,7 +356,7 @@ pub fn axis_values(spec: &AxisSpec) -> std::result::Result<Vec<f64>, String> {
                     if r.log {
                         return Err("log spacing takes steps, not step".into());
                     }
-                    if !(st > 0.0) {
+                    if st.is_nan() || st <= 0.0 {
                         return Err(format!("step = {st} must be positive"));
                     }
                     let n = ((r.to - r.from) / st + 1e-9).floor() as usize + 1;
@@ -510,6 +510,7 @@ use std::sync::Arc;
 use crate::backend::{evaluate_with, Backend};
 use crate::evaluate::EvalRecord;
 use crate::gpu::device::AdapterChoice;
+use crate::perf::PerfMetrics;
 use crate::trace::{write_table_with_metadata, ColumnData, Table};
 
 /// How to run a sweep.
@@ -656,7 +657,8 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
             &sweep.control,
         )?;
         backend_label = label.clone();
-        let table = chunk_table(sweep, chunk, &designs, &records);
+        let perf = crate::perf::performance_many(&designs, &crate::perf::PerfParams::default());
+        let table = chunk_table(sweep, chunk, &designs, &records, &perf);
         let meta = vec![
             ("hevx_version".to_string(), manifest.hevx_version.clone()),
             ("sweep_file".to_string(), manifest.sweep_file.clone()),
@@ -714,6 +716,7 @@ pub fn chunk_table(
     ids: &[usize],
     designs: &[Design],
     records: &[EvalRecord],
+    perf: &[PerfMetrics],
 ) -> Table {
     let nc = sweep.cycles.len();
     let mut cols: Vec<(String, ColumnData)> = vec![(
@@ -772,6 +775,17 @@ pub fn chunk_table(
             ),
         ));
     }
+    let pf = |g: &dyn Fn(&PerfMetrics) -> f64| ColumnData::F64(perf.iter().map(g).collect());
+    let po =
+        |g: &dyn Fn(&PerfMetrics) -> Option<f64>| ColumnData::OptF64(perf.iter().map(g).collect());
+    cols.push(("accel_0_60_s".into(), po(&|m| m.accel_0_60_s)));
+    cols.push(("accel_30_50_s".into(), po(&|m| m.accel_30_50_s)));
+    cols.push(("accel_50_70_s".into(), po(&|m| m.accel_50_70_s)));
+    cols.push(("top_speed_mph".into(), pf(&|m| m.top_speed_mph)));
+    cols.push(("grade_55mph_pct".into(), pf(&|m| m.grade_55mph_pct)));
+    cols.push(("grade_launch_pct".into(), pf(&|m| m.grade_launch_pct)));
+    cols.push(("tow_mass_kg".into(), pf(&|m| m.tow_mass_kg)));
+    cols.push(("stop_60_0_m".into(), pf(&|m| m.stop_60_0_m)));
     let reason = |i: usize| -> Option<String> {
         let rs: Vec<String> = (0..nc)
             .filter_map(|c| {
@@ -829,12 +843,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<usize> {
             .map_err(|e| HevxError::Invalid(format!("{}: {e}", mpath.display())))?;
         match &hash {
             None => hash = Some((m.sweep_hash.clone(), d.clone())),
-            Some((h, first)) if *h != m.sweep_hash => return Err(HevxError::Invalid(format!(
+            Some((h, first)) if *h != m.sweep_hash => {
+                return Err(HevxError::Invalid(format!(
                 "{} holds parts of another sweep (hash {}) than {} (hash {h}); refusing to merge",
                 d.display(),
                 m.sweep_hash,
                 first.display()
-            ))),
+            )))
+            }
             _ => {}
         }
         for p in parts(d)? {

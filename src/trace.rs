@@ -127,10 +127,11 @@ impl Table {
                     ColumnData::Bool(v) => write!(w, "{}", v[i])?,
                     ColumnData::U32(v) => write!(w, "{}", v[i])?,
                     ColumnData::Str(v) => write!(w, "{}", csv_field(&v[i]))?,
-                    ColumnData::OptF64(v) => match v[i] {
-                        Some(x) => write!(w, "{x}")?,
-                        None => {}
-                    },
+                    ColumnData::OptF64(v) => {
+                        if let Some(x) = v[i] {
+                            write!(w, "{x}")?
+                        }
+                    }
                     ColumnData::OptStr(v) => {
                         if let Some(x) = &v[i] {
                             write!(w, "{}", csv_field(x))?

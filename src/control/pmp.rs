@@ -413,6 +413,55 @@ pub fn shot_report(
     }
 }
 
+/// One step of a PMP controller: the least-H candidate at (`soc`, `*lambda`) applied, and the
+/// co-state advanced (Variable model). Shared by `pmp`, `ecms` and `pmp-window`.
+#[allow(clippy::too_many_arguments)]
+pub fn pmp_step_choice(
+    v: &Vehicle,
+    opt: &OptimalParams,
+    model: BatteryModel,
+    st: &StepCandidates,
+    soc: f64,
+    lambda: &mut f64,
+    soc_target: f64,
+    tie: Tie,
+    scratch: &mut Vec<(f64, f64)>,
+) -> Choice {
+    let l = *lambda;
+    match pmp_choose(v, opt, model, st, soc, l, soc_target, tie, scratch) {
+        Some(ch) => {
+            let c = st.candidates[ch.index];
+            if model == BatteryModel::Variable {
+                *lambda += st.dt_s * pmp_costate_rate(&v.battery, opt, soc, l, c.power_battery);
+            }
+            Choice {
+                decision: c.decision,
+                mode: if c.decision.engine_on {
+                    "engine-on"
+                } else {
+                    "engine-off"
+                },
+                costate: l,
+                hamiltonian: ch.hamiltonian,
+            }
+        }
+        None => {
+            // No candidate within the voltage limit: fall back to the least battery draw.
+            let decision = st
+                .candidates
+                .iter()
+                .min_by(|a, b| a.power_battery.total_cmp(&b.power_battery))
+                .map_or(super::candidates::key_off_decision(v), |c| c.decision);
+            Choice {
+                decision,
+                mode: "no-admissible",
+                costate: l,
+                hamiltonian: f64::NAN,
+            }
+        }
+    }
+}
+
 impl Controller for Pmp {
     fn name(&self) -> &'static str {
         match self.model {
@@ -449,55 +498,17 @@ impl Controller for Pmp {
         let table = self.table.as_ref().expect("reset before decide").clone();
         let st = &table.steps[step];
         self.report.candidate_evaluations += st.candidates.len() as u64;
-        let lambda = self.lambda;
-        match pmp_choose(
+        pmp_step_choice(
             v,
             &self.opt,
             self.model,
             st,
             soc,
-            lambda,
+            &mut self.lambda,
             self.soc_target,
             self.tie,
             &mut self.scratch,
-        ) {
-            Some(ch) => {
-                let c = st.candidates[ch.index];
-                if self.model == BatteryModel::Variable {
-                    self.lambda += st.dt_s
-                        * pmp_costate_rate(&v.battery, &self.opt, soc, lambda, c.power_battery);
-                }
-                Choice {
-                    decision: c.decision,
-                    mode: if c.decision.engine_on {
-                        "engine-on"
-                    } else {
-                        "engine-off"
-                    },
-                    costate: lambda,
-                    hamiltonian: ch.hamiltonian,
-                }
-            }
-            None => {
-                // No candidate within the voltage limit: fall back to the least battery draw.
-                let c = st
-                    .candidates
-                    .iter()
-                    .min_by(|a, b| a.power_battery.total_cmp(&b.power_battery))
-                    .copied()
-                    .unwrap_or(super::candidates::Candidate {
-                        decision: super::candidates::key_off_decision(v),
-                        fuel_rate: 0.0,
-                        power_battery: 0.0,
-                    });
-                Choice {
-                    decision: c.decision,
-                    mode: "no-admissible",
-                    costate: lambda,
-                    hamiltonian: f64::NAN,
-                }
-            }
-        }
+        )
     }
 
     fn report(&self) -> ControllerReport {

@@ -7,9 +7,7 @@
 use std::sync::Arc;
 
 use super::candidates::{cycle_candidates, CycleCandidates};
-use super::pmp::{
-    pmp_choose, pmp_costate_rate, pmp_march, pmp_shoot, shot_report, BatteryModel, Tie,
-};
+use super::pmp::{pmp_march, pmp_shoot, pmp_step_choice, shot_report, BatteryModel, Tie};
 use super::{Choice, Controller, ControllerReport, OptimalParams};
 use crate::cycle::Cycle;
 use crate::model::vehicle::{Demand, Vehicle};
@@ -136,48 +134,17 @@ impl Controller for PmpWindow {
         let table = self.table.as_ref().expect("reset before decide").clone();
         let st = &table.steps[step];
         self.report.candidate_evaluations += st.candidates.len() as u64;
-        let lambda = self.lambda;
-        match pmp_choose(
+        pmp_step_choice(
             v,
             &self.opt,
             BatteryModel::Variable,
             st,
             soc,
-            lambda,
+            &mut self.lambda,
             self.soc_target,
             self.tie,
             &mut self.scratch,
-        ) {
-            Some(ch) => {
-                let c = st.candidates[ch.index];
-                self.lambda +=
-                    st.dt_s * pmp_costate_rate(&v.battery, &self.opt, soc, lambda, c.power_battery);
-                Choice {
-                    decision: c.decision,
-                    mode: if c.decision.engine_on {
-                        "engine-on"
-                    } else {
-                        "engine-off"
-                    },
-                    costate: lambda,
-                    hamiltonian: ch.hamiltonian,
-                }
-            }
-            None => {
-                let c = st
-                    .candidates
-                    .iter()
-                    .min_by(|a, b| a.power_battery.total_cmp(&b.power_battery))
-                    .copied();
-                let decision = c.map_or(super::candidates::key_off_decision(v), |c| c.decision);
-                Choice {
-                    decision,
-                    mode: "no-admissible",
-                    costate: lambda,
-                    hamiltonian: f64::NAN,
-                }
-            }
-        }
+        )
     }
 
     fn report(&self) -> ControllerReport {

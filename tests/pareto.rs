@@ -1,0 +1,513 @@
+//! Pareto correctness (issue 5): the ranks computed through Polars equal an independent
+//! brute-force O(n²) dominance check for 2, 3 and 4 objectives with mixed senses, on coarse-grid
+//! data full of ties and exact duplicates; the filter, infeasible rows and incomplete rows are
+//! handled as documented; `run_pareto` round-trips through Parquet and rejects bad input clearly.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use hevx::evaluate::SplitMix64;
+use hevx::pareto::{pareto_ranks, parse_filter, parse_objectives, run_pareto, Objective, Sense};
+use polars::prelude::*;
+
+/// Independent reference: does `a` dominate `b` under the senses (better or equal in every
+/// objective, strictly better in one)?
+fn dominates(a: &[f64], b: &[f64], senses: &[Sense]) -> bool {
+    let mut strictly = false;
+    for ((x, y), s) in a.iter().zip(b).zip(senses) {
+        let (better, worse) = match s {
+            Sense::Max => (x > y, x < y),
+            Sense::Min => (x < y, x > y),
+        };
+        if worse {
+            return false;
+        }
+        strictly |= better;
+    }
+    strictly
+}
+
+/// Brute-force fronts: front 1 = points dominated by no one; front k = points not dominated by
+/// any point left once fronts 1..k-1 are removed.
+fn brute_fronts(points: &[Vec<f64>], senses: &[Sense]) -> Vec<u32> {
+    let n = points.len();
+    let mut rank = vec![0u32; n];
+    let mut front = 0;
+    let mut left = n;
+    while left > 0 {
+        front += 1;
+        let current: Vec<usize> = (0..n)
+            .filter(|&i| rank[i] == 0)
+            .filter(|&i| !(0..n).any(|j| rank[j] == 0 && dominates(&points[j], &points[i], senses)))
+            .collect();
+        assert!(!current.is_empty());
+        for &i in &current {
+            rank[i] = front;
+        }
+        left -= current.len();
+    }
+    rank
+}
+
+struct Data {
+    df: DataFrame,
+    /// Per row: objective values (None = null; NaN kept as NaN).
+    values: Vec<Vec<Option<f64>>>,
+    feasible: Vec<bool>,
+    ok: Vec<bool>,
+    x_filter: Vec<f64>,
+}
+
+/// `n` rows of `k` objectives `o0..o{k-1}` on a coarse grid (values 0..grid), plus `design_id`,
+/// `feasible` (~15 % false), `ok` (a boolean for filters), `x` (a number for filters), `note` (a
+/// string column) and a few null / NaN objective values.
+fn random_data(seed: u64, n: usize, k: usize, grid: f64, holes: bool) -> Data {
+    let mut rng = SplitMix64(seed);
+    let mut values: Vec<Vec<Option<f64>>> = Vec::new();
+    let mut feasible = Vec::new();
+    let mut ok = Vec::new();
+    let mut x_filter = Vec::new();
+    for i in 0..n {
+        let mut row: Vec<Option<f64>> = (0..k)
+            .map(|_| Some((rng.next_f64() * grid).floor() * 0.5))
+            .collect();
+        // Exact duplicates of an earlier row, on purpose.
+        if i > 10 && rng.next_f64() < 0.1 {
+            row = values[(rng.next_u64() % i as u64) as usize].clone();
+        }
+        if holes && rng.next_f64() < 0.03 {
+            let j = (rng.next_u64() % k as u64) as usize;
+            row[j] = if rng.next_f64() < 0.5 {
+                None
+            } else {
+                Some(f64::NAN)
+            };
+        }
+        values.push(row);
+        feasible.push(rng.next_f64() >= 0.15);
+        ok.push(rng.next_f64() < 0.7);
+        x_filter.push((rng.next_f64() * 10.0).floor());
+    }
+    let mut cols = vec![Column::new(
+        "design_id".into(),
+        (0..n as u32).collect::<Vec<_>>(),
+    )];
+    for j in 0..k {
+        let c: Vec<Option<f64>> = values.iter().map(|r| r[j]).collect();
+        cols.push(Column::new(format!("o{j}").into(), c));
+    }
+    cols.push(Column::new("feasible".into(), feasible.clone()));
+    cols.push(Column::new("ok".into(), ok.clone()));
+    cols.push(Column::new("x".into(), x_filter.clone()));
+    cols.push(Column::new(
+        "note".into(),
+        (0..n).map(|i| format!("n{}", i % 7)).collect::<Vec<_>>(),
+    ));
+    Data {
+        df: DataFrame::new(n, cols).unwrap(),
+        values,
+        feasible,
+        ok,
+        x_filter,
+    }
+}
+
+fn u32s(df: &DataFrame, name: &str) -> Vec<u32> {
+    df.column(name)
+        .unwrap()
+        .u32()
+        .unwrap()
+        .into_no_null_iter()
+        .collect()
+}
+
+fn f64s(df: &DataFrame, name: &str) -> Vec<f64> {
+    df.column(name)
+        .unwrap()
+        .f64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect()
+}
+
+/// Checks `ranked` (from `pareto_ranks`) against the brute force over the rows `keep` selects.
+fn check_against_brute_force(
+    data: &Data,
+    objectives: &[Objective],
+    ranked: &DataFrame,
+    keep: impl Fn(usize) -> bool,
+) {
+    let senses: Vec<Sense> = objectives.iter().map(|o| o.sense).collect();
+    let cols: Vec<usize> = objectives
+        .iter()
+        .map(|o| o.column[1..].parse().unwrap())
+        .collect();
+    let expected_rows: Vec<usize> = (0..data.values.len())
+        .filter(|&i| keep(i))
+        .filter(|&i| {
+            cols.iter()
+                .all(|&j| data.values[i][j].is_some_and(|v| !v.is_nan()))
+        })
+        .collect();
+    let points: Vec<Vec<f64>> = expected_rows
+        .iter()
+        .map(|&i| cols.iter().map(|&j| data.values[i][j].unwrap()).collect())
+        .collect();
+    let expected = brute_fronts(&points, &senses);
+    let expected: HashMap<u32, u32> = expected_rows
+        .iter()
+        .zip(&expected)
+        .map(|(&i, &r)| (i as u32, r))
+        .collect();
+
+    let ids = u32s(ranked, "design_id");
+    let rank = u32s(ranked, "rank");
+    assert_eq!(ids.len(), expected.len(), "ranked rows");
+    let got: HashMap<u32, u32> = ids.iter().copied().zip(rank.iter().copied()).collect();
+    assert_eq!(got.len(), ids.len(), "a design appears twice");
+    for (id, r) in &expected {
+        assert_eq!(got.get(id), Some(r), "design {id}: rank");
+    }
+    assert!(rank.contains(&1));
+    assert!(
+        *rank.iter().max().unwrap() >= 3,
+        "the test data should have several fronts"
+    );
+
+    // Exact duplicates share a rank (and the data does contain some).
+    let mut by_point: HashMap<Vec<u64>, u32> = HashMap::new();
+    let mut dups = 0;
+    for (&i, &r) in ids.iter().zip(&rank) {
+        let key: Vec<u64> = cols
+            .iter()
+            .map(|&j| data.values[i as usize][j].unwrap().to_bits())
+            .collect();
+        if let Some(&other) = by_point.get(&key) {
+            dups += 1;
+            assert_eq!(other, r, "duplicates of design {i} in different fronts");
+        }
+        by_point.insert(key, r);
+    }
+    assert!(dups > 0, "the test data should contain exact duplicates");
+
+    // Sorted by rank, then by the first objective, best first.
+    let first = f64s(ranked, &objectives[0].column);
+    for w in 1..ids.len() {
+        assert!(rank[w - 1] <= rank[w], "not sorted by rank");
+        if rank[w - 1] == rank[w] {
+            match objectives[0].sense {
+                Sense::Max => assert!(first[w - 1] >= first[w]),
+                Sense::Min => assert!(first[w - 1] <= first[w]),
+            }
+        }
+    }
+}
+
+#[test]
+fn ranks_equal_brute_force_for_2_3_4_objectives() {
+    for (k, spec, n, grid, seed) in [
+        (2, "max:o0,min:o1", 500, 12.0, 1),
+        (2, "min:o0,min:o1", 300, 6.0, 2),
+        (3, "max:o0,min:o1,max:o2", 400, 7.0, 3),
+        (3, "min:o2,max:o1,min:o0", 250, 5.0, 4),
+        (4, "max:o0,min:o1,max:o2,min:o3", 300, 5.0, 5),
+        (4, "min:o3,min:o0,max:o1,max:o2", 200, 4.0, 6),
+    ] {
+        let data = random_data(seed, n, k, grid, true);
+        let objectives = parse_objectives(spec).unwrap();
+        let ranked = pareto_ranks(&data.df, &objectives, None).unwrap();
+        check_against_brute_force(&data, &objectives, &ranked, |i| data.feasible[i]);
+        // Every input column is kept, `rank` is added last as u32.
+        let mut names: Vec<String> = data
+            .df
+            .get_column_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        names.push("rank".into());
+        let got: Vec<String> = ranked
+            .get_column_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        assert_eq!(got, names);
+        assert_eq!(ranked.column("rank").unwrap().dtype(), &DataType::UInt32);
+    }
+}
+
+#[test]
+fn objective_subsets_ignore_nulls_in_unused_columns() {
+    // Ranking on o0, o1 only: a NaN / null in o2 does not drop the row.
+    let data = random_data(9, 300, 3, 6.0, true);
+    let objectives = parse_objectives("min:o0,max:o1").unwrap();
+    let ranked = pareto_ranks(&data.df, &objectives, None).unwrap();
+    check_against_brute_force(&data, &objectives, &ranked, |i| data.feasible[i]);
+}
+
+#[test]
+fn infeasible_rows_are_excluded_and_all_rows_count_without_the_column() {
+    let data = random_data(21, 300, 2, 8.0, false);
+    let objectives = parse_objectives("max:o0,min:o1").unwrap();
+    let ranked = pareto_ranks(&data.df, &objectives, None).unwrap();
+    let feasible = data.feasible.iter().filter(|&&f| f).count();
+    assert!(feasible < data.values.len());
+    assert_eq!(ranked.height(), feasible);
+    assert!(ranked
+        .column("feasible")
+        .unwrap()
+        .bool()
+        .unwrap()
+        .iter()
+        .all(|f| f == Some(true)));
+    // Without a `feasible` column every row is ranked.
+    let all = data.df.drop("feasible").unwrap();
+    let ranked = pareto_ranks(&all, &objectives, None).unwrap();
+    assert_eq!(ranked.height(), data.values.len());
+    check_against_brute_force(&data, &objectives, &ranked, |_| true);
+}
+
+#[test]
+fn filter_removes_what_it_should() {
+    let data = random_data(31, 400, 3, 6.0, true);
+    let objectives = parse_objectives("max:o0,min:o1,min:o2").unwrap();
+    let ranked = pareto_ranks(
+        &data.df,
+        &objectives,
+        Some("x < 7 and ok and note != 'n3' and x >= 1"),
+    )
+    .unwrap();
+    check_against_brute_force(&data, &objectives, &ranked, |i| {
+        data.feasible[i]
+            && data.x_filter[i] < 7.0
+            && data.x_filter[i] >= 1.0
+            && data.ok[i]
+            && i % 7 != 3
+    });
+    let ranked = pareto_ranks(&data.df, &objectives, Some("not ok && x == 4")).unwrap();
+    let ids = u32s(&ranked, "design_id");
+    assert!(!ids.is_empty());
+    for id in ids {
+        let i = id as usize;
+        assert!(data.feasible[i] && !data.ok[i] && data.x_filter[i] == 4.0);
+    }
+    // A filter nothing passes gives an empty frame, still with `rank`.
+    let none = pareto_ranks(&data.df, &objectives, Some("x > 100")).unwrap();
+    assert_eq!(none.height(), 0);
+    assert!(none.column("rank").is_ok());
+}
+
+#[test]
+fn bad_objectives_and_filters_name_the_token() {
+    let data = random_data(41, 20, 2, 4.0, false);
+    let df = &data.df;
+    let err = |objs: &str, filter: Option<&str>| -> String {
+        match parse_objectives(objs) {
+            Err(e) => e.to_string(),
+            Ok(o) => pareto_ranks(df, &o, filter).unwrap_err().to_string(),
+        }
+    };
+    for (objs, filter, needles) in [
+        ("max:o0,best:o1", None, vec!["`best`"]),
+        ("max:o0;min:o1", None, vec!["max:o0;min:o1"]),
+        (
+            "max:o0,min:mpg",
+            None,
+            vec!["`mpg`", "available", "design_id", "o1"],
+        ),
+        ("max:o0,min:note", None, vec!["`note`", "not numeric"]),
+        ("max:o0,min:o1", Some("x <"), vec!["end of the filter"]),
+        ("max:o0,min:o1", Some("x => 3"), vec!["`=`"]),
+        (
+            "max:o0,min:o1",
+            Some("speed < 3"),
+            vec!["`speed`", "available"],
+        ),
+        ("max:o0,min:o1", Some("x"), vec!["`x`", "not boolean"]),
+        (
+            "max:o0,min:o1",
+            Some("note < 3"),
+            vec!["`note`", "not numeric"],
+        ),
+        ("max:o0,min:o1", Some("ok > 3 3"), vec!["`3`"]),
+        ("max:o0,min:o1", Some("ok or x < 1"), vec!["`or`"]),
+    ] {
+        let e = err(objs, filter);
+        for n in needles {
+            assert!(e.contains(n), "{objs} / {filter:?}: `{e}` lacks {n}");
+        }
+    }
+    assert!(parse_filter("a.b >= -2.5e-1 and `odd name` == \"x\"").is_ok());
+}
+
+fn write_parquet(path: &Path, df: &mut DataFrame) {
+    let f = std::fs::File::create(path).unwrap();
+    ParquetWriter::new(f).finish(df).unwrap();
+}
+
+fn read_parquet(path: &Path) -> DataFrame {
+    ParquetReader::new(std::fs::File::open(path).unwrap())
+        .finish()
+        .unwrap()
+}
+
+/// A small results table shaped like a sweep's.
+fn sweep_like(n: usize) -> DataFrame {
+    let mut rng = SplitMix64(77);
+    let mut design = Vec::new();
+    let mut mpg = Vec::new();
+    let mut accel = Vec::new();
+    let mut disp = Vec::new();
+    let mut feasible = Vec::new();
+    let mut reason = Vec::new();
+    for i in 0..n {
+        design.push(if i == 3 {
+            "baseline".to_string()
+        } else {
+            format!("d{i}")
+        });
+        let d = 1.0 + (rng.next_f64() * 22.0).floor() / 10.0;
+        disp.push(d);
+        mpg.push(((60.0 - 9.0 * d + 6.0 * rng.next_f64()) * 4.0).round() / 4.0);
+        accel.push(((14.0 - 2.5 * d + 2.0 * rng.next_f64()) * 10.0).round() / 10.0);
+        let f = rng.next_f64() > 0.1;
+        feasible.push(f);
+        reason.push(if f { "" } else { "soc" }.to_string());
+    }
+    DataFrame::new(
+        n,
+        vec![
+            Column::new("design_id".into(), (0..n as u32).collect::<Vec<_>>()),
+            Column::new("design".into(), design),
+            Column::new("engine.displacement_l".into(), disp),
+            Column::new("mpg_combined".into(), mpg),
+            Column::new("accel_0_60_s".into(), accel),
+            Column::new("feasible".into(), feasible),
+            Column::new("infeasible_reason".into(), reason),
+        ],
+    )
+    .unwrap()
+}
+
+#[test]
+fn run_pareto_round_trips_through_parquet_and_plots_svg() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("sweep.parquet");
+    let mut df = sweep_like(300);
+    write_parquet(&input, &mut df);
+    let svg = dir.path().join("front.svg");
+    run_pareto(
+        &input,
+        "max:mpg_combined,min:accel_0_60_s",
+        Some("engine.displacement_l <= 3"),
+        None,
+        Some(&svg),
+        false,
+    )
+    .unwrap();
+    let out = dir.path().join("sweep.pareto.parquet");
+    let ranked = read_parquet(&out);
+    let mut want: Vec<String> = df
+        .get_column_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    want.push("rank".into());
+    let got: Vec<String> = ranked
+        .get_column_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    assert_eq!(got, want);
+    assert_eq!(ranked.column("rank").unwrap().dtype(), &DataType::UInt32);
+    // Same as ranking in memory.
+    let objectives = parse_objectives("max:mpg_combined,min:accel_0_60_s").unwrap();
+    let direct = pareto_ranks(&df, &objectives, Some("engine.displacement_l <= 3")).unwrap();
+    assert!(ranked.equals(&direct));
+    assert!(ranked.height() > 0 && ranked.height() < 300);
+    // The plot: grey background, the front joined, the baseline labelled.
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.ends_with("</svg>"));
+    assert!(text.contains("<path"), "the front is joined");
+    assert!(text.contains("Pareto front ("));
+    assert!(text.contains(">baseline (rank "), "baseline label");
+    assert!(text.contains("mpg_combined (max"));
+    // No temporary files left beside the outputs.
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.starts_with('.')), "{names:?}");
+
+    // JSON and an explicit --out; running on a ranked file replaces `rank`.
+    let out2 = dir.path().join("again.parquet");
+    run_pareto(
+        &out,
+        "max:mpg_combined,min:accel_0_60_s",
+        None,
+        Some(&out2),
+        None,
+        true,
+    )
+    .unwrap();
+    let again = read_parquet(&out2);
+    assert_eq!(again.width(), ranked.width());
+    assert!(again.equals(&ranked));
+}
+
+#[test]
+fn run_pareto_errors_are_clear() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("r.parquet");
+    let mut df = sweep_like(40);
+    write_parquet(&input, &mut df);
+    let objs = "max:mpg_combined,min:accel_0_60_s";
+    let err = |input: &Path,
+               objs: &str,
+               filter: Option<&str>,
+               out: Option<&Path>,
+               plot: Option<&Path>| {
+        format!(
+            "{:#}",
+            run_pareto(input, objs, filter, out, plot, false).unwrap_err()
+        )
+    };
+    let e = err(&dir.path().join("missing.parquet"), objs, None, None, None);
+    assert!(
+        e.contains("missing.parquet") && e.contains("no such file"),
+        "{e}"
+    );
+    let e = err(&input, "max:mpg,min:accel_0_60_s", None, None, None);
+    assert!(
+        e.contains("`mpg`") && e.contains("available") && e.contains("mpg_combined"),
+        "{e}"
+    );
+    let e = err(&input, objs, None, None, Some(&dir.path().join("p.png")));
+    assert!(e.contains("PNG") && e.contains(".svg"), "{e}");
+    let e = err(&input, objs, None, None, Some(&dir.path().join("p.pdf")));
+    assert!(e.contains("p.pdf") && e.contains(".svg"), "{e}");
+    let e = err(
+        &input,
+        "max:mpg_combined",
+        None,
+        None,
+        Some(&dir.path().join("p.svg")),
+    );
+    assert!(e.contains("two objectives"), "{e}");
+    let e = err(&input, objs, None, Some(&dir.path().join("o.csv")), None);
+    assert!(e.contains("o.csv") && e.contains(".parquet"), "{e}");
+    let e = err(&input, objs, Some("accel_0_60_s < 0"), None, None);
+    assert!(
+        e.contains("no designs left") && e.contains("accel_0_60_s < 0"),
+        "{e}"
+    );
+    let e = err(&input, objs, Some("accel_0_60_s < = 0"), None, None);
+    assert!(e.contains("`<`") || e.contains("`=`"), "{e}");
+    let empty_path = dir.path().join("empty.parquet");
+    let mut empty = df.head(Some(0));
+    write_parquet(&empty_path, &mut empty);
+    let e = err(&empty_path, objs, None, None, None);
+    assert!(e.contains("no rows"), "{e}");
+    // Nothing was written for the failed runs.
+    assert!(!dir.path().join("r.pareto.parquet").exists());
+    assert!(!dir.path().join("p.svg").exists());
+}
