@@ -418,6 +418,15 @@ pub fn apply(base: &Design, kv: &[(&str, f64)], file: &Path) -> Result<Design> {
     Design::from_toml_str(&text, file)
 }
 
+/// The base design's value of a dotted key, if it is a number.
+pub fn base_value(base: &Design, key: &str) -> Option<f64> {
+    let mut v = toml::Value::try_from(base).ok()?;
+    for p in key.split('.') {
+        v = v.as_table()?.get(p)?.clone();
+    }
+    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+}
+
 /// `K/N` → (k0 = K − 1, N), with 1 ≤ K ≤ N.
 pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
     let bad = || HevxError::Invalid(format!("--shard {s}: write K/N with 1 ≤ K ≤ N, e.g. 2/8"));
@@ -729,6 +738,32 @@ pub fn chunk_table(
             ColumnData::F64(ids.iter().map(|&i| sweep.point(i)[a]).collect()),
         ));
     }
+    let base_point: Vec<Option<f64>> = sweep
+        .axes
+        .iter()
+        .map(|(k, _)| base_value(&sweep.base, k))
+        .collect();
+    let is_base = |id: usize| {
+        sweep
+            .point(id)
+            .iter()
+            .zip(&base_point)
+            .all(|(x, b)| b.is_some_and(|b| (x - b).abs() <= 1e-9 * b.abs().max(1.0)))
+    };
+    cols.push((
+        "design".into(),
+        ColumnData::Str(
+            ids.iter()
+                .map(|&i| {
+                    if is_base(i) {
+                        "baseline".to_string()
+                    } else {
+                        format!("design-{i}")
+                    }
+                })
+                .collect(),
+        ),
+    ));
     let rec = |i: usize, c: usize| &records[i * nc + c];
     cols.push((
         "mass_kg".into(),

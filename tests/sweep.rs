@@ -150,6 +150,12 @@ fn killed_and_resumed_equals_uninterrupted_and_shards_merge() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let reference = read_all(&full);
     assert_eq!(reference.height(), 12);
+    // The one swept design equal to the base (2.2 L, 30 kW) is labelled `baseline`.
+    let names = reference.column("design").unwrap().str().unwrap().clone();
+    let base_rows: Vec<usize> = (0..12)
+        .filter(|&i| names.get(i) == Some("baseline"))
+        .collect();
+    assert_eq!(base_rows, vec![6], "{names:?}");
     // Killed at a pseudo-random point (from the clock), then resumed.
     let killed = dir.path().join("killed");
     let ms = 150
