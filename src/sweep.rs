@@ -696,14 +696,31 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
         let el = t_run.elapsed().as_secs_f64();
         let rate = done_designs as f64 / el.max(1e-9);
         let left: usize = chunks[c + 1..].iter().map(|x| x.len()).sum();
-        eprintln!(
-            "chunk {}/{}: {} designs, {:.2} designs/s, ETA {:.0} s",
-            c + 1,
-            chunks.len(),
-            chunk.len(),
-            rate,
-            left as f64 / rate.max(1e-9)
-        );
+        let eta = left as f64 / rate.max(1e-9);
+        let all = ids.len();
+        let done = all - left;
+        if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+            // A progress bar redrawn in place on a terminal.
+            let width = 30;
+            let filled = (width * done) / all.max(1);
+            eprint!(
+                "\r[{}{}] {done}/{all} designs  {rate:.2} designs/s  ETA {}   ",
+                "#".repeat(filled),
+                ".".repeat(width - filled),
+                fmt_duration(eta)
+            );
+            if left == 0 {
+                eprintln!();
+            }
+        } else {
+            eprintln!(
+                "chunk {}/{}: {} designs, {done}/{all} done, {rate:.2} designs/s, ETA {}",
+                c + 1,
+                chunks.len(),
+                chunk.len(),
+                fmt_duration(eta)
+            );
+        }
     }
     Ok(RunSummary {
         designs_total: total,
@@ -716,6 +733,16 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
         backend: backend_label,
         out: o.out.clone(),
     })
+}
+
+/// "1h02m", "3m05s", "42s".
+fn fmt_duration(s: f64) -> String {
+    let s = s.max(0.0).round() as u64;
+    match (s / 3600, (s % 3600) / 60, s % 60) {
+        (0, 0, sec) => format!("{sec}s"),
+        (0, m, sec) => format!("{m}m{sec:02}s"),
+        (h, m, _) => format!("{h}h{m:02}m"),
+    }
 }
 
 /// One row per design: id, the swept keys, mass, per-cycle results, the EPA combination and
