@@ -18,6 +18,7 @@ pub mod model;
 pub mod pareto;
 pub mod perf;
 pub mod plot;
+pub mod png;
 pub mod sim;
 pub mod sweep;
 pub mod trace;

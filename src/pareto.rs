@@ -978,13 +978,9 @@ pub fn run_pareto(
     }
     if let Some(p) = plot {
         match extension(p).as_deref() {
-            Some("svg") => {}
-            Some("png") => anyhow::bail!(
-                "--plot {}: PNG output is not supported (hevx has no raster library); use a .svg file name",
-                p.display()
-            ),
+            Some("svg") | Some("png") => {}
             _ => anyhow::bail!(
-                "--plot {}: unknown plot format (use a .svg file name)",
+                "--plot {}: unknown plot format (use a .svg or .png file name)",
                 p.display()
             ),
         }
@@ -1060,7 +1056,13 @@ pub fn run_pareto(
             _ => None,
         };
         let svg = front_svg(&ranked, &objs, baseline)?;
-        atomic_write(p, |f| f.write_all(svg.as_bytes()))?;
+        if extension(p).as_deref() == Some("png") {
+            let png = crate::png::svg_to_png(&svg)
+                .map_err(|e| anyhow::anyhow!("--plot {}: {e}", p.display()))?;
+            atomic_write(p, |f| f.write_all(&png))?;
+        } else {
+            atomic_write(p, |f| f.write_all(svg.as_bytes()))?;
+        }
     }
 
     // The front.

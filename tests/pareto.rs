@@ -481,8 +481,45 @@ fn run_pareto_errors_are_clear() {
         e.contains("`mpg`") && e.contains("available") && e.contains("mpg_combined"),
         "{e}"
     );
-    let e = err(&input, objs, None, None, Some(&dir.path().join("p.png")));
-    assert!(e.contains("PNG") && e.contains(".svg"), "{e}");
+    // A .png plot is the same picture rasterised: a PNG of the SVG's size.
+    let png = dir.path().join("front.png");
+    let svg = dir.path().join("front.svg");
+    run_pareto(
+        &input,
+        objs,
+        None,
+        Some(&dir.path().join("o1.parquet")),
+        Some(&png),
+        false,
+    )
+    .unwrap();
+    run_pareto(
+        &input,
+        objs,
+        None,
+        Some(&dir.path().join("o2.parquet")),
+        Some(&svg),
+        false,
+    )
+    .unwrap();
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(
+        &bytes[..8],
+        &[0x89, b'P', b'N', b'G', 0x0D, 0x0A, 0x1A, 0x0A]
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    let attr = |k: &str| -> u32 {
+        let i = text.find(&format!(" {k}=\"")).unwrap() + k.len() + 3;
+        text[i..].split('"').next().unwrap().parse().unwrap()
+    };
+    assert_eq!(
+        u32::from_be_bytes(bytes[16..20].try_into().unwrap()),
+        attr("width")
+    );
+    assert_eq!(
+        u32::from_be_bytes(bytes[20..24].try_into().unwrap()),
+        attr("height")
+    );
     let e = err(&input, objs, None, None, Some(&dir.path().join("p.pdf")));
     assert!(e.contains("p.pdf") && e.contains(".svg"), "{e}");
     let e = err(
