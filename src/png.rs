@@ -220,6 +220,7 @@ fn glyph(ch: char) -> Option<[&'static str; 7]> {
     })
 }
 
+#[allow(clippy::too_many_arguments)]
 fn text(
     cv: &mut Canvas,
     s: &str,
