@@ -63,7 +63,20 @@ fn cycles_lists_every_built_in() {
 
 #[test]
 fn help_on_every_subcommand() {
-    for sub in ["cycles", "simulate"] {
+    for sub in [
+        "cycles",
+        "simulate",
+        "sliding",
+        "bench",
+        "adapters",
+        "validate",
+        "sweep",
+        "merge",
+        "perf",
+        "pareto",
+        "drive",
+        "drive-table",
+    ] {
         let o = hevx(&[sub, "--help"]);
         assert!(o.status.success());
         assert!(String::from_utf8_lossy(&o.stdout).contains("Usage"));
