@@ -286,6 +286,22 @@ fn zero_to_sixty_agrees_with_the_quasi_static_envelope() {
         dynamic > dynamic_light && dynamic / qs - 1.0 < 0.10,
         "{dynamic} vs {qs}"
     );
+    // The quasi-static model's own 0–60 metric (`hevx perf`, MODEL.md §8: the same envelope
+    // with the front-axle traction limit, which the dynamic model, like the seed's, does not
+    // have) agrees with the dynamic model within 5 % with the seed's inertias.
+    let perf = hevx::perf::performance(
+        &Vehicle::new(&Design::baseline()),
+        &hevx::perf::PerfParams::default(),
+    );
+    let metric = perf.accel_0_60_s.unwrap();
+    println!(
+        "0–60 mph: hevx perf {metric:.2} s; dynamic {dynamic:.2} s ({:+.1} %)",
+        100.0 * (dynamic / metric - 1.0)
+    );
+    assert!(
+        (dynamic / metric - 1.0).abs() < 0.05,
+        "{dynamic} vs {metric}"
+    );
 }
 
 #[test]
