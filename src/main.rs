@@ -520,14 +520,7 @@ fn cmd_bench(
     opt: &hevx::control::OptimalParams,
     json: bool,
 ) -> Result<()> {
-    if n == 0 {
-        anyhow::bail!("--designs: value 0: need at least one design");
-    }
-    let cycles = cycle_names
-        .iter()
-        .map(|c| cycle::resolve(c))
-        .collect::<hevx::Result<Vec<_>>>()?;
-    let designs = hevx::evaluate::random_designs(n, seed, &hevx::evaluate::DesignRanges::default());
+    let (designs, cycles) = random_workload(n, seed, cycle_names)?;
     let choice = hevx::gpu::device::AdapterChoice::from_env(fallback_adapter);
     // Open the device outside the timed region: the benchmark measures evaluation.
     let t_open = std::time::Instant::now();
@@ -619,14 +612,7 @@ fn cmd_validate(
     out: Option<PathBuf>,
     json: bool,
 ) -> Result<()> {
-    if n == 0 {
-        anyhow::bail!("--designs: value 0: need at least one design");
-    }
-    let cycles = cycle_names
-        .iter()
-        .map(|c| cycle::resolve(c))
-        .collect::<hevx::Result<Vec<_>>>()?;
-    let designs = hevx::evaluate::random_designs(n, seed, &hevx::evaluate::DesignRanges::default());
+    let (designs, cycles) = random_workload(n, seed, cycle_names)?;
     let choice = hevx::gpu::device::AdapterChoice::from_env(fallback_adapter);
     let gpu = hevx::backend::GpuSweep::open(&choice)?;
     let t0 = std::time::Instant::now();
@@ -752,4 +738,21 @@ fn cmd_sweep(
         );
     }
     Ok(())
+}
+
+/// `n` random sizings (seeded) and the named cycles, for `bench` and `validate`.
+fn random_workload(
+    n: usize,
+    seed: u64,
+    cycle_names: &[String],
+) -> Result<(Vec<Design>, Vec<hevx::cycle::Cycle>)> {
+    if n == 0 {
+        anyhow::bail!("--designs: value 0: need at least one design");
+    }
+    let cycles = cycle_names
+        .iter()
+        .map(|c| cycle::resolve(c))
+        .collect::<hevx::Result<Vec<_>>>()?;
+    let designs = hevx::evaluate::random_designs(n, seed, &hevx::evaluate::DesignRanges::default());
+    Ok((designs, cycles))
 }

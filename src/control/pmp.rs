@@ -149,37 +149,24 @@ pub fn pmp_choose(
         BatteryModel::Constant => HamiltonianBattery::at(&v.battery, soc_target),
     };
     let actual = HamiltonianBattery::at(&v.battery, soc);
-    scratch.clear();
-    let mut h_min = f64::INFINITY;
     let b = &v.battery;
-    for c in &step.candidates {
-        let sdot = hb.soc_rate(c.power_battery);
-        let sdot_actual = match model {
-            BatteryModel::Variable => sdot,
-            BatteryModel::Constant => actual.soc_rate(c.power_battery),
-        };
-        // The SOC window is a hard state constraint: a control that would carry SOC out of
-        // [soc_min, soc_max] (further out, once outside) is not admitted.
-        let next = soc + sdot_actual * step.dt_s;
-        let leaves =
-            (next < b.soc_min && sdot_actual < 0.0) || (next > b.soc_max && sdot_actual > 0.0);
-        let feasible = sdot.is_finite() && sdot_actual.is_finite() && !leaves;
-        let h = if feasible {
-            pmp_hamiltonian(c.fuel_rate, lambda, sdot, 0.0)
-        } else {
-            f64::INFINITY
-        };
-        h_min = h_min.min(h);
-        scratch.push((h, sdot));
-    }
-    if !h_min.is_finite() {
-        // Nothing keeps SOC in the window (a design too weak for the cycle): admit every
-        // candidate within the voltage limit rather than none.
+    // H of every candidate into `scratch` (∞ where not admitted); returns the least. With
+    // `window` the SOC window is a hard state constraint: a control that would carry SOC out of
+    // [soc_min, soc_max] (further out, once outside) is not admitted.
+    let fill = |scratch: &mut Vec<(f64, f64)>, window: bool| {
         scratch.clear();
+        let mut h_min = f64::INFINITY;
         for c in &step.candidates {
             let sdot = hb.soc_rate(c.power_battery);
-            let ok = sdot.is_finite() && actual.soc_rate(c.power_battery).is_finite();
-            let h = if ok {
+            let sdot_actual = match model {
+                BatteryModel::Variable => sdot,
+                BatteryModel::Constant => actual.soc_rate(c.power_battery),
+            };
+            let next = soc + sdot_actual * step.dt_s;
+            let leaves = window
+                && ((next < b.soc_min && sdot_actual < 0.0)
+                    || (next > b.soc_max && sdot_actual > 0.0));
+            let h = if sdot.is_finite() && sdot_actual.is_finite() && !leaves {
                 pmp_hamiltonian(c.fuel_rate, lambda, sdot, 0.0)
             } else {
                 f64::INFINITY
@@ -187,6 +174,13 @@ pub fn pmp_choose(
             h_min = h_min.min(h);
             scratch.push((h, sdot));
         }
+        h_min
+    };
+    let mut h_min = fill(scratch, true);
+    if !h_min.is_finite() {
+        // Nothing keeps SOC in the window (a design too weak for the cycle): admit every
+        // candidate within the voltage limit rather than none.
+        h_min = fill(scratch, false);
         if !h_min.is_finite() {
             return None;
         }
