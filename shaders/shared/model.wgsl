@@ -281,7 +281,11 @@ struct StepCost {
 }
 
 fn vehicle_step_within(d: DesignGpu, dm: Demand, soc: f32, dec: Decision, p_lo: f32, p_hi: f32) -> StepCost {
-    let cr = vehicle_crank_request(d, dm, dec.ratio, dec.engine_on);
+    return vehicle_step_at(d, dm, vehicle_crank_request(d, dm, dec.ratio, dec.engine_on), soc, dec, p_lo, p_hi);
+}
+
+// vehicle_step_within for a crankshaft request already worked out (at dec.ratio, dec.engine_on).
+fn vehicle_step_at(d: DesignGpu, dm: Demand, cr: CrankRequest, soc: f32, dec: Decision, p_lo: f32, p_hi: f32) -> StepCost {
     let w = cr.omega_crank;
     var feasible = w <= d.eng_omega_max * (1.0 + 1e-7);
     let driven = cr.tc_state != 3u;

@@ -242,6 +242,20 @@ pub fn vehicle_step_within(
     limits: (f64, f64),
 ) -> Outcome {
     let cr = vehicle_crank_request(v, d, dec.ratio, dec.engine_on);
+    vehicle_step_at(v, d, &cr, soc, dec, limits)
+}
+
+/// [`vehicle_step_within`] for a crankshaft request already worked out
+/// ([`vehicle_crank_request`] at `dec.ratio` and `dec.engine_on`): the candidate tables work it
+/// out once per CVT ratio and reuse it for every engine torque.
+pub fn vehicle_step_at(
+    v: &Vehicle,
+    d: &Demand,
+    cr: &CrankRequest,
+    soc: f64,
+    dec: &Decision,
+    limits: (f64, f64),
+) -> Outcome {
     let e = &v.engine;
     let w = cr.omega_crank;
     let mut feasible = w <= e.omega_max * (1.0 + 1e-9);
