@@ -1,57 +1,239 @@
-// candidate_table: one invocation per (design, step) of a batch. Evaluates every candidate
-// slot of the step (src/control/candidates.rs; CPU twin src/cpu/candidate_table.rs) and writes
-// (fuel rate kg/s, battery power W) per slot, fuel -1 for a slot that is not admissible, and
-// per step (the wheel torque no candidate can deliver N·m, the admissible candidates). Slot order: n_ratios engine-off candidates, then
-// per ratio n_torques engine torques over [0, T_max] and the engine-alone torque.
+// candidate_table: one invocation per (design, step) of a dispatch. Evaluates every candidate
+// of the step (src/control/candidates.rs; CPU twin src/cpu/candidate_table.rs) and writes
+// (fuel rate kg/s, battery power W) per admissible candidate into the step's region of
+// n_slots + front_capacity entries, and (the wheel torque no candidate can deliver N·m, the
+// admissible candidates, the front's staircase, the front's candidates within the band) to
+// step_info.
+//
+// Without params.build_front every candidate keeps its slot — n_ratios engine-off candidates,
+// then per ratio n_torques engine torques over [0, T_max] and the engine-alone torque — and a
+// slot that is not admissible holds (-1, 0): for testing the model port.
+//
+// With params.build_front (what pmp_sweep marches over) the admissible candidates are packed
+// at the start of the region, ratio by ratio — engine torques from the highest down, so that
+// battery power rises (or holds) along them, with the engine-alone torque where its power
+// falls among theirs, then engine off — and the step's front follows at entry n_slots. Its
+// staircase, by rising power: the candidates that no other beats on both counts, each with
+// less fuel than every candidate of less power (of equal power, the least fuel). Since
+// dSOC/dt falls as the power rises, only they can minimise H = fuel + λ·dSOC/dt for λ ≤ 0 at
+// any SOC. Then, from the end of the front's room down, the candidates within
+// FRONT_TIE_BAND_KG_S of fuel of the staircase: with it, all that can tie with the least H
+// within that band. Typically ~70 and ~20 of ~370 candidates. The packed candidates fall
+// into runs of rising power (about one a ratio); the front comes out of merging the runs. A
+// staircase of length 0 (more than front_capacity, more runs or merge work than one
+// invocation may loop) means "search every admissible candidate".
 
 @group(0) @binding(0) var<uniform> params: SweepParamsGpu;
 @group(0) @binding(1) var<storage, read> designs: array<DesignGpu>;
 @group(0) @binding(2) var<storage, read> steps: array<StepGpu>;
 @group(0) @binding(3) var<storage, read_write> table: array<vec2<f32>>;
-@group(0) @binding(4) var<storage, read_write> step_info: array<vec2<f32>>;
+@group(0) @binding(4) var<storage, read_write> step_info: array<vec4<f32>>;
 
-// The decision of a slot, and whether the slot is used in this step.
-struct SlotDecision {
-    dec: Decision,
-    used: bool,
+// Most runs of rising power a step's candidates may fall into for a front to be built.
+// Mirrors MAX_RUNS in src/cpu/candidate_table.rs.
+const MAX_RUNS: u32 = 64u;
+// Most loop iterations of building a front (candidates × (3 + runs)): llvmpipe ends an
+// invocation's loops after 65 535 iterations in all. Mirrors MAX_MERGE_LOOPS in
+// src/cpu/candidate_table.rs.
+const MAX_MERGE_LOOPS: u32 = 40000u;
+
+// Where the candidates of one step go and what has been written so far.
+struct Tally {
+    base: u32,
+    pack: bool,
+    limit: f32,
+    best_unmet: f32,
+    count: u32,
 }
 
-fn slot_decision(d: DesignGpu, dm: Demand, key_off: bool, slot: u32) -> SlotDecision {
-    let off = Decision(d.cvt_ratio_max, false, 0.0, false, false);
+// Writes candidate `slot` if it is admissible and leaves at most `limit` unmet — packed, or
+// at its slot — and folds it into the tally.
+fn candidate_table_put(tally: Tally, slot: u32, c: StepCost) -> Tally {
+    var t = tally;
+    if c.feasible {
+        t.best_unmet = min(t.best_unmet, c.torque_unmet);
+        if c.torque_unmet <= t.limit {
+            var at = t.base + slot;
+            if t.pack {
+                at = t.base + t.count;
+            }
+            table[at] = vec2<f32>(c.fuel_rate, c.power_battery);
+            t.count += 1u;
+        }
+    }
+    return t;
+}
+
+// Every candidate of the step at `base`; returns the tally (least unmet torque, written).
+fn candidate_table_fill(base: u32, d: DesignGpu, dm: Demand, key_off: bool, limit: f32) -> Tally {
+    let pack = params.build_front != 0u;
+    if !pack {
+        for (var s = 0u; s < params.n_slots; s++) {
+            table[base + s] = vec2<f32>(-1.0, 0.0);
+        }
+    }
+    let p_max = d.bat_power_max_w;
+    var t = Tally(base, pack, limit, INF, 0u);
     if key_off {
-        return SlotDecision(off, slot == 0u);
+        let dec = Decision(d.cvt_ratio_max, false, 0.0, false, false);
+        return candidate_table_put(t, 0u, vehicle_step_within(d, dm, 1.0, dec, -p_max, p_max));
     }
     let standstill = dm.speed_mps <= 0.0;
     var n_r = params.n_ratios;
     if standstill {
         n_r = 1u;
     }
-    if slot < params.n_ratios {
-        let r = cvt_ratio_grid(d.cvt_ratio_min, d.cvt_ratio_max, n_r, slot);
-        return SlotDecision(Decision(r, false, 0.0, true, true), slot < n_r && d.isa_peak_power_w > 0.0);
+    let stride = params.n_torques + 1u;
+    let last = f32(max(params.n_torques, 2u) - 1u);
+    for (var i = 0u; i < n_r; i++) {
+        let r = cvt_ratio_grid(d.cvt_ratio_min, d.cvt_ratio_max, n_r, i);
+        // The crankshaft request of this ratio, once for all its engine torques.
+        let cr = vehicle_crank_request(d, dm, r, true);
+        let at = params.n_ratios + i * stride;
+        let w = cr.omega_crank;
+        if standstill {
+            let idle = Decision(r, true, 0.0, true, true);
+            t = candidate_table_put(t, at, vehicle_step_at(d, dm, cr, 1.0, idle, -p_max, p_max));
+        } else if w <= d.eng_omega_max * (1.0 + 1e-7) {
+            let tmax = engine_max_torque(d, w);
+            // The engine-alone torque goes in where the power passes its own, keeping the run.
+            let alone = clamp(cr.torque_crank, 0.0, tmax);
+            var pending = alone > 0.0 && alone < tmax;
+            let c_alone = vehicle_step_at(d, dm, cr, 1.0, Decision(r, true, alone, true, true), -p_max, p_max);
+            for (var jj = 0u; jj < params.n_torques; jj++) {
+                let j = params.n_torques - 1u - jj;
+                let on = Decision(r, true, tmax * f32(j) / last, true, true);
+                let c = vehicle_step_at(d, dm, cr, 1.0, on, -p_max, p_max);
+                if pending && c.feasible && c.torque_unmet <= t.limit && c.power_battery > c_alone.power_battery {
+                    t = candidate_table_put(t, at + params.n_torques, c_alone);
+                    pending = false;
+                }
+                t = candidate_table_put(t, at + j, c);
+            }
+            if pending {
+                t = candidate_table_put(t, at + params.n_torques, c_alone);
+            }
+        }
+        if d.isa_peak_power_w > 0.0 {
+            let off = Decision(r, false, 0.0, true, true);
+            t = candidate_table_put(t, i, vehicle_step_within(d, dm, 1.0, off, -p_max, p_max));
+        }
     }
-    let q = slot - params.n_ratios;
-    let i = q / (params.n_torques + 1u);
-    let j = q % (params.n_torques + 1u);
-    if i >= n_r {
-        return SlotDecision(off, false);
+    return t;
+}
+
+// Front order: battery power, then fuel.
+fn candidate_front_less(a: vec2<f32>, b: vec2<f32>) -> bool {
+    return a.y < b.y || (a.y == b.y && a.x < b.x);
+}
+
+// Where the front's entries go: the staircase from base + n_slots up, the candidates within
+// the band of it from the end of the front's room down.
+struct Front {
+    out: u32,
+    strict: u32,
+    near: u32,
+    ok: bool,
+}
+
+// Adds the least-fuel candidate `g` of one power to the front, judged against `f_min`, the
+// least fuel of all candidates of less power.
+fn candidate_front_put(fr: Front, g: vec2<f32>, f_min: f32) -> Front {
+    var o = fr;
+    let near = g.x >= f_min;
+    if near && g.x >= f_min + FRONT_TIE_BAND_KG_S {
+        return o;
     }
-    let r = cvt_ratio_grid(d.cvt_ratio_min, d.cvt_ratio_max, n_r, i);
-    if standstill {
-        return SlotDecision(Decision(r, true, 0.0, true, true), j == 0u);
+    if o.strict + o.near == params.front_capacity {
+        o.ok = false;
+        return o;
     }
-    let cr = vehicle_crank_request(d, dm, r, true);
-    let w = cr.omega_crank;
-    if w > d.eng_omega_max * (1.0 + 1e-7) {
-        return SlotDecision(off, false);
+    if near {
+        o.near += 1u;
+        table[o.out + params.front_capacity - o.near] = g;
+    } else {
+        table[o.out + o.strict] = g;
+        o.strict += 1u;
     }
-    let tmax = engine_max_torque(d, w);
-    if j < params.n_torques {
-        let t = tmax * f32(j) / f32(max(params.n_torques, 2u) - 1u);
-        return SlotDecision(Decision(r, true, t, true, true), true);
+    return o;
+}
+
+// The front of the `m` packed candidates at `base`, written from base + n_slots; returns
+// (staircase, within the band), (0, 0) where it is not built (see the head of this file).
+fn candidate_front(base: u32, m: u32) -> vec2<u32> {
+    var stop: array<u32, MAX_RUNS>;
+    var pos: array<u32, MAX_RUNS>;
+    var head: array<vec2<f32>, MAX_RUNS>;
+    // Runs: a new one wherever the power falls.
+    var n_runs = 0u;
+    for (var s = 0u; s < m; s++) {
+        if s == 0u || table[base + s].y < table[base + s - 1u].y {
+            if n_runs == MAX_RUNS {
+                return vec2<u32>(0u, 0u);
+            }
+            if n_runs > 0u {
+                stop[n_runs - 1u] = s;
+            }
+            pos[n_runs] = s;
+            head[n_runs] = table[base + s];
+            n_runs++;
+        }
     }
-    let alone = clamp(cr.torque_crank, 0.0, tmax);
-    return SlotDecision(Decision(r, true, alone, true, true), alone > 0.0 && alone < tmax);
+    if n_runs == 0u || 3u * m + m * n_runs > MAX_MERGE_LOOPS {
+        return vec2<u32>(0u, 0u);
+    }
+    stop[n_runs - 1u] = m;
+    // Merge by rising power, a power at a time (its least fuel `g`): on the staircase when it
+    // has less fuel than all of less power, within the band when less than that plus
+    // FRONT_TIE_BAND_KG_S. Once the staircase reaches no fuel only candidates of more power
+    // and less fuel than the band can follow: one pass adds them.
+    var fr = Front(base + params.n_slots, 0u, 0u, true);
+    var f_min = INF;
+    var g = vec2<f32>(INF, INF);
+    for (var o = 0u; o <= m; o++) {
+        var best = 0u;
+        var key = vec2<f32>(INF, INF);
+        if o < m {
+            key = head[0];
+            for (var r = 1u; r < n_runs; r++) {
+                if candidate_front_less(head[r], key) {
+                    key = head[r];
+                    best = r;
+                }
+            }
+        }
+        if g.x < INF && (o == m || key.y != g.y) {
+            fr = candidate_front_put(fr, g, f_min);
+            f_min = min(f_min, g.x);
+            if f_min <= 0.0 {
+                for (var s = 0u; s < m; s++) {
+                    let e = table[base + s];
+                    if e.x < FRONT_TIE_BAND_KG_S && e.y > g.y {
+                        fr = candidate_front_put(fr, e, 0.0);
+                    }
+                }
+                break;
+            }
+            g = vec2<f32>(INF, INF);
+        }
+        if o == m {
+            break;
+        }
+        if key.x < g.x {
+            g = key;
+        }
+        let p = pos[best] + 1u;
+        pos[best] = p;
+        if p < stop[best] {
+            head[best] = table[base + p];
+        } else {
+            head[best] = vec2<f32>(INF, INF);
+        }
+    }
+    if !fr.ok {
+        return vec2<u32>(0u, 0u);
+    }
+    return vec2<u32>(fr.strict, fr.near);
 }
 
 @compute @workgroup_size(64)
@@ -60,54 +242,31 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if idx >= params.n_designs * params.n_steps {
         return;
     }
-    let di = idx / params.n_steps;
+    let di = params.design_begin + idx / params.n_steps;
     let k = idx % params.n_steps;
     let d = designs[di];
     let s = steps[k];
     let dm = vehicle_demand(d, s);
     let key_off = s.key_off != 0u;
-    let base = idx * params.n_slots;
-    let p_max = d.bat_power_max_w;
+    let row = di * params.n_steps + k;
+    let base = row * (params.n_slots + params.front_capacity);
     // "No torque unmet" up to f32 rounding of the wheel torque (the reference uses 1e-6 N·m
     // in f64); real shortfalls are orders of magnitude larger (the simulation counts > 0.5 N·m).
     let tol = 1e-6 + 2e-6 * abs(dm.torque_wheel);
-    // Pass 1: every slot; keep those that leave no torque unmet, note the least unmet.
-    var best_unmet = INF;
-    var count = 0u;
-    for (var slot = 0u; slot < params.n_slots; slot++) {
-        let sd = slot_decision(d, dm, key_off, slot);
-        var out = vec2<f32>(-1.0, 0.0);
-        if sd.used {
-            let c = vehicle_step_within(d, dm, 1.0, sd.dec, -p_max, p_max);
-            if c.feasible {
-                best_unmet = min(best_unmet, c.torque_unmet);
-                if c.torque_unmet <= tol {
-                    out = vec2<f32>(c.fuel_rate, c.power_battery);
-                    count++;
-                }
-            }
-        }
-        table[base + slot] = out;
-    }
-    // Pass 2, only where every candidate leaves some torque unmet: keep the least-unmet ones.
+    // Pass 1 keeps the candidates that leave no torque unmet; only where every one leaves some
+    // unmet, pass 2 keeps the least-unmet ones.
+    var t = candidate_table_fill(base, d, dm, key_off, tol);
+    let best_unmet = t.best_unmet;
     if best_unmet > tol && best_unmet < INF {
-        count = 0u;
-        for (var slot = 0u; slot < params.n_slots; slot++) {
-            let sd = slot_decision(d, dm, key_off, slot);
-            var out = vec2<f32>(-1.0, 0.0);
-            if sd.used {
-                let c = vehicle_step_within(d, dm, 1.0, sd.dec, -p_max, p_max);
-                if c.feasible && c.torque_unmet <= best_unmet + tol {
-                    out = vec2<f32>(c.fuel_rate, c.power_battery);
-                    count++;
-                }
-            }
-            table[base + slot] = out;
-        }
+        t = candidate_table_fill(base, d, dm, key_off, best_unmet + tol);
     }
     var unmet = best_unmet;
     if best_unmet >= INF {
         unmet = max(dm.torque_wheel, 0.0);
     }
-    step_info[idx] = vec2<f32>(unmet, f32(count));
+    var front = vec2<u32>(0u, 0u);
+    if params.build_front != 0u {
+        front = candidate_front(base, t.count);
+    }
+    step_info[row] = vec4<f32>(unmet, f32(t.count), f32(front.x), f32(front.y));
 }

@@ -1,7 +1,11 @@
-// pmp_sweep: one invocation per (design, co-state probe). Marches steps
-// [params.step_begin, params.step_end) of the cycle — the host dispatches a cycle in segments,
-// the probe's state carried in `states` — over the design's
-// candidate table (shaders/candidate_table.wgsl) applying, each step, the candidate of least
+// pmp_sweep: one invocation per (design, co-state probe). Marches the probe from its state's
+// next_step toward params.step_end over the candidate front of each step of the design's table
+// (shaders/candidate_table.wgsl: the staircase's step_info.z entries from entry n_slots of the
+// step's region, with the step_info.w within the band at the end of the front's room where ties
+// need them; the step_info.y admissible candidates from its start where the front does not suffice),
+// stopping before a step that would take its loops past params.loop_budget (llvmpipe silently
+// ends an invocation's loops after 65 535 iterations); the host dispatches again until every
+// probe is through. Each step it applies the candidate of least
 // Hamiltonian H = fuel + λ·dSOC/dt with the SOC window as a hard limit and ties broken toward
 // the probe's tie SOC, then λ' = −∂H/∂SOC. Same loop as the CPU reference pmp_march
 // (src/control/pmp.rs) and its f32 twin src/cpu/pmp_sweep.rs.
@@ -12,6 +16,7 @@
 @group(0) @binding(3) var<storage, read> table: array<vec2<f32>>;
 @group(0) @binding(4) var<storage, read> probes: array<ProbeGpu>;
 @group(0) @binding(5) var<storage, read_write> states: array<ProbeStateGpu>;
+@group(0) @binding(6) var<storage, read> step_info: array<vec4<f32>>;
 
 // dSOC/dt for terminal power p at (U, R), 1/s; ok = false beyond the voltage limit.
 struct SocRate {
@@ -44,6 +49,126 @@ fn pmp_leaves_window(d: DesignGpu, soc: f32, rate: f32, dt: f32) -> bool {
     return (next < d.bat_soc_min && rate < 0.0) || (next > d.bat_soc_max && rate > 0.0);
 }
 
+// Where entry `s` of a step's search lies: the first n1 from `at`, the rest `gap` further on.
+fn pmp_entry(at: u32, s: u32, n1: u32, gap: u32) -> u32 {
+    if s < n1 {
+        return at + s;
+    }
+    return at + s + gap;
+}
+
+// Loop iterations of one step over n entries: pass 1, and pass 2 when `ties`, four entries an
+// iteration.
+fn pmp_step_loops(n: u32, ties: bool) -> u32 {
+    let quads = (n + 3u) / 4u;
+    if ties {
+        return 1u + 2u * quads;
+    }
+    return 1u + quads;
+}
+
+// What pass 1 keeps: the least and second-least H within the window and over all, and the
+// entries of the least.
+struct PmpLeast {
+    h_win: f32,
+    h_any: f32,
+    arg_win: u32,
+    arg_any: u32,
+    h2_win: f32,
+    h2_any: f32,
+}
+
+// Pass 1 over entry `s` (fuel, power) = e.
+fn pmp_least_fold(a: PmpLeast, d: DesignGpu, e: vec2<f32>, s: u32, u: f32, r: f32, soc: f32, lambda: f32, dt: f32) -> PmpLeast {
+    var o = a;
+    let sr = pmp_soc_rate(u, r, d.bat_capacity_c, e.y);
+    if sr.ok {
+        let h = e.x + lambda * sr.rate;
+        if h < o.h_any {
+            o.h2_any = o.h_any;
+            o.h_any = h;
+            o.arg_any = s;
+        } else if h < o.h2_any {
+            o.h2_any = h;
+        }
+        if !pmp_leaves_window(d, soc, sr.rate, dt) {
+            if h < o.h_win {
+                o.h2_win = o.h_win;
+                o.h_win = h;
+                o.arg_win = s;
+            } else if h < o.h2_win {
+                o.h2_win = h;
+            }
+        }
+    }
+    return o;
+}
+
+// What pass 2 needs of the step: the state, whether the window holds, the top of the tie band
+// kg/s, and whether ties break toward a higher SOC.
+struct PmpWindow {
+    soc: f32,
+    lambda: f32,
+    dt: f32,
+    use_window: bool,
+    band: f32,
+    up: bool,
+}
+
+// What pass 2 keeps: the tied entry moving SOC furthest toward the tie SOC, and its rate.
+struct PmpTie {
+    best: u32,
+    rate: f32,
+    found: bool,
+}
+
+// Pass 2 over entry `s` (fuel, power) = e.
+fn pmp_tie_fold(t: PmpTie, d: DesignGpu, e: vec2<f32>, s: u32, u: f32, r: f32, w: PmpWindow) -> PmpTie {
+    let sr = pmp_soc_rate(u, r, d.bat_capacity_c, e.y);
+    var ok = sr.ok;
+    if ok && w.use_window {
+        ok = !pmp_leaves_window(d, w.soc, sr.rate, w.dt);
+    }
+    if ok && e.x + w.lambda * sr.rate <= w.band {
+        if !t.found || (w.up && sr.rate > t.rate) || (!w.up && sr.rate < t.rate) {
+            return PmpTie(s, sr.rate, true);
+        }
+    }
+    return t;
+}
+
+// Which candidates a step searches: 0 every admissible one, 1 the front's staircase, 2 the
+// staircase and the candidates within FRONT_TIE_BAND_KG_S of it (see candidate_table.wgsl).
+// For λ ≤ 0 every candidate off the staircase has one on it of less or equal power and fuel,
+// which the window admits whenever it admits the staircase's least-power end (`lo`); ties
+// toward a higher SOC go to the least power tied, on the staircase in any band; ties toward a
+// lower SOC go to the most power tied, which in a band up to FRONT_TIE_BAND_KG_S is among the
+// candidates within it (in one up to PMP_STRICT_TIE_BAND, a candidate off the staircase ties
+// only with one of all but its power and fuel). Otherwise — SOC at its ceiling, λ > 0, or ties
+// toward a lower SOC in a wider band — every admissible candidate is searched.
+fn pmp_front_use(d: DesignGpu, soc: f32, lambda: f32, u: f32, r: f32, dt: f32, lo: vec2<f32>, probe: ProbeGpu) -> u32 {
+    let down = soc > probe.tie_soc;
+    if lambda > 0.0 || (down && probe.tie_band_kg_s > PMP_FRONT_TIE_BAND) {
+        return 0u;
+    }
+    let sr = pmp_soc_rate(u, r, d.bat_capacity_c, lo.y);
+    if !sr.ok || pmp_leaves_window(d, soc, sr.rate, dt) {
+        return 0u;
+    }
+    if down && probe.tie_band_kg_s > PMP_STRICT_TIE_BAND {
+        return 2u;
+    }
+    return 1u;
+}
+
+// Tie band, kg/s, above which ties toward a lower SOC search every admissible candidate: the
+// front holds what may tie within FRONT_TIE_BAND_KG_S (less the f32 floor of the band).
+// Mirrors PMP_FRONT_TIE_BAND in src/cpu/pmp_sweep.rs.
+const PMP_FRONT_TIE_BAND: f32 = 1.05e-6;
+// Tie band, kg/s, up to which ties toward a lower SOC search the staircase alone. Mirrors
+// PMP_STRICT_TIE_BAND in src/cpu/pmp_sweep.rs.
+const PMP_STRICT_TIE_BAND: f32 = 1e-8;
+
 @compute @workgroup_size(8)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let pi = gid.x + gid.y * params.row_stride;
@@ -58,74 +183,96 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var fuel = st0.fuel_kg;
     var energy = st0.battery_j;
     var stuck = st0.stuck_step;
-    for (var k = params.step_begin; k < params.step_end; k++) {
-        if stuck >= 0 {
+    var k = st0.next_step;
+    var used = 0u;
+    loop {
+        if k >= params.step_end || stuck >= 0 {
             break;
         }
         let dt = steps[k].dt_s;
-        let base = (probe.design * params.n_steps + k) * params.n_slots;
+        let row = probe.design * params.n_steps + k;
+        let info = step_info[row];
         let u = battery_ocv(d, soc);
         let r = battery_resistance(d, soc);
+        // Every admissible candidate, the front's staircase, or the staircase and the
+        // candidates within the band (which lie `gap` entries on, at the end of its room).
+        var at = row * (params.n_slots + params.front_capacity);
+        var n = u32(info.y);
+        var n1 = n;
+        var gap = 0u;
+        let n_strict = u32(info.z);
+        if n_strict > 0u {
+            let use_front = pmp_front_use(d, soc, lambda, u, r, dt, table[at + params.n_slots], probe);
+            if use_front > 0u {
+                at += params.n_slots;
+                n = n_strict;
+                n1 = n;
+                if use_front == 2u {
+                    n = n_strict + u32(info.w);
+                    gap = params.front_capacity - n;
+                }
+            }
+        }
+        if used + pmp_step_loops(n, true) > params.loop_budget {
+            break;
+        }
         // Pass 1: least H within the window (and its argmin), and over all as the fallback.
-        var h_win = INF;
-        var h_any = INF;
-        var arg_win = 0u;
-        var arg_any = 0u;
-        for (var s = 0u; s < params.n_slots; s++) {
-            let e = table[base + s];
-            let sr = pmp_soc_rate(u, r, d.bat_capacity_c, e.y);
-            if e.x >= 0.0 && sr.ok {
-                let h = e.x + lambda * sr.rate;
-                if h < h_any {
-                    h_any = h;
-                    arg_any = s;
-                }
-                if h < h_win && !pmp_leaves_window(d, soc, sr.rate, dt) {
-                    h_win = h;
-                    arg_win = s;
-                }
+        // Both passes take four entries an iteration (llvmpipe counts loop iterations).
+        var a = PmpLeast(INF, INF, 0u, 0u, INF, INF);
+        for (var s = 0u; s < n; s += 4u) {
+            a = pmp_least_fold(a, d, table[pmp_entry(at, s, n1, gap)], s, u, r, soc, lambda, dt);
+            if s + 1u < n {
+                a = pmp_least_fold(a, d, table[pmp_entry(at, s + 1u, n1, gap)], s + 1u, u, r, soc, lambda, dt);
+            }
+            if s + 2u < n {
+                a = pmp_least_fold(a, d, table[pmp_entry(at, s + 2u, n1, gap)], s + 2u, u, r, soc, lambda, dt);
+            }
+            if s + 3u < n {
+                a = pmp_least_fold(a, d, table[pmp_entry(at, s + 3u, n1, gap)], s + 3u, u, r, soc, lambda, dt);
             }
         }
-        let use_window = h_win < INF;
-        var h_min = h_any;
-        var arg = arg_any;
+        let use_window = a.h_win < INF;
+        var h_min = a.h_any;
+        var h2 = a.h2_any;
+        var best = a.arg_any;
         if use_window {
-            h_min = h_win;
-            arg = arg_win;
+            h_min = a.h_win;
+            h2 = a.h2_win;
+            best = a.arg_win;
         }
-        if h_min < INF {
-            // Pass 2: among candidates within the tie band, the one moving SOC toward tie_soc.
-            // The band is at least a few f32 ulps of H, and the argmin of pass 1 stands in
-            // should rounding differ between the passes.
-            let band = h_min + max(probe.tie_band_kg_s, 4e-7 * abs(h_min));
-            let up = soc < probe.tie_soc;
-            var best = arg;
-            var best_rate = 0.0;
-            var found = false;
-            for (var s = 0u; s < params.n_slots; s++) {
-                let e = table[base + s];
-                let sr = pmp_soc_rate(u, r, d.bat_capacity_c, e.y);
-                var ok = e.x >= 0.0 && sr.ok;
-                if ok && use_window {
-                    ok = !pmp_leaves_window(d, soc, sr.rate, dt);
+        if h_min >= INF {
+            stuck = i32(k);
+            break;
+        }
+        // Pass 2, only when another candidate lies within the tie band: among the tied, the
+        // one moving SOC toward tie_soc. The band is at least a few f32 ulps of H, and the
+        // argmin of pass 1 stands in should rounding differ between the passes.
+        let w = PmpWindow(soc, lambda, dt, use_window, h_min + max(probe.tie_band_kg_s, 4e-7 * abs(h_min)), soc < probe.tie_soc);
+        let ties = h2 <= w.band;
+        used += pmp_step_loops(n, ties);
+        if ties {
+            var t = PmpTie(best, 0.0, false);
+            for (var s = 0u; s < n; s += 4u) {
+                t = pmp_tie_fold(t, d, table[pmp_entry(at, s, n1, gap)], s, u, r, w);
+                if s + 1u < n {
+                    t = pmp_tie_fold(t, d, table[pmp_entry(at, s + 1u, n1, gap)], s + 1u, u, r, w);
                 }
-                if ok && e.x + lambda * sr.rate <= band {
-                    if !found || (up && sr.rate > best_rate) || (!up && sr.rate < best_rate) {
-                        best = s;
-                        best_rate = sr.rate;
-                        found = true;
-                    }
+                if s + 2u < n {
+                    t = pmp_tie_fold(t, d, table[pmp_entry(at, s + 2u, n1, gap)], s + 2u, u, r, w);
+                }
+                if s + 3u < n {
+                    t = pmp_tie_fold(t, d, table[pmp_entry(at, s + 3u, n1, gap)], s + 3u, u, r, w);
                 }
             }
-            let c = table[base + best];
-            fuel += c.x * dt;
-            energy += c.y * dt;
-            lambda += dt * pmp_costate_rate(d, soc, lambda, c.y);
-            let i = battery_current(d, soc, c.y).amps;
-            soc += dt * (-i / d.bat_capacity_c);
-        } else {
-            stuck = i32(k);
+            best = t.best;
         }
+        let c = table[pmp_entry(at, best, n1, gap)];
+        fuel += c.x * dt;
+        energy += c.y * dt;
+        lambda += dt * pmp_costate_rate(d, soc, lambda, c.y);
+        let i = battery_current(d, soc, c.y).amps;
+        soc += dt * (-i / d.bat_capacity_c);
+        k++;
     }
-    states[pi] = ProbeStateGpu(soc, lambda, fuel, energy, stuck, 0u, 0u, 0u);
+    states[pi] = ProbeStateGpu(soc, lambda, fuel, energy, stuck, k, 0u, 0u);
 }

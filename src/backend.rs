@@ -1,14 +1,18 @@
 //! Where designs are evaluated: the CPU reference path ([`crate::evaluate`]) or the GPU sweep
 //! (`shaders/candidate_table.wgsl` + `shaders/pmp_sweep.wgsl`), chosen with `--backend
 //! auto|gpu|cpu`. Both give the same [`EvalRecord`]s and both shoot with the same
-//! [`Shooter`]; the GPU evaluates one probe of every still-shooting design per dispatch, so
-//! there is no host round trip per design.
+//! [`Shooter`]. The GPU keeps a pool of designs on the device and marches, each round, the
+//! probe every design in the pool asks for (and, on lanes that would idle, the probes it would
+//! ask for next), so there is no host round trip per design.
 
 use std::sync::Once;
+
+use bytemuck::Zeroable;
 
 use crate::control::pmp::{pmp_lambda_guess, March};
 use crate::control::shooting::Shooter;
 use crate::control::OptimalParams;
+use crate::cpu::pmp_sweep::pmp_step_loops;
 use crate::cycle::Cycle;
 use crate::design::Design;
 use crate::error::{HevxError, Result};
@@ -19,8 +23,8 @@ use crate::gpu::kernel::{
     workgroups_for, Binding, ComputeKernel,
 };
 use crate::layout::{
-    candidate_slots, kernel_source, steps_per_dispatch, DesignGpu, ProbeGpu, ProbeStateGpu,
-    StepGpu, SweepParamsGpu,
+    candidate_slots, kernel_source, march_loop_budget, march_segments, step_entries, DesignGpu,
+    ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu, FRONT_CAPACITY,
 };
 use crate::model::Vehicle;
 use crate::sim::UNMET_TOL_NM;
@@ -43,7 +47,7 @@ const WORKGROUP: u32 = 64;
 /// Workgroup size of `pmp_sweep`: small, because a round may hold only a few probes and a
 /// software adapter runs each workgroup on one thread.
 const SWEEP_WORKGROUP: u32 = 8;
-/// Most designs in one batch, whatever the binding limit allows (keeps memory bounded).
+/// Most designs in the device pool, whatever the binding limit allows (keeps memory bounded).
 const MAX_BATCH: usize = 4096;
 
 fn gpu_err(e: GpuError) -> HevxError {
@@ -55,8 +59,27 @@ pub struct GpuSweep {
     pub ctx: GpuContext,
     table_kernel: ComputeKernel,
     sweep_kernel: ComputeKernel,
-    /// Largest batch the device's binding limits allow per cycle length, overridable for tests.
+    /// Largest pool the device's binding limits allow per cycle length, overridable for tests.
     pub max_batch: usize,
+    stats: std::sync::Mutex<SweepStats>,
+}
+
+/// Where a GPU sweep's time went, summed over every [`GpuSweep::evaluate`] so far.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct SweepStats {
+    /// Designs in the device pool (the last cycle's).
+    pub pool: usize,
+    /// Seconds computing candidate tables and fronts (dispatch to readback).
+    pub table_s: f64,
+    /// Seconds marching probes.
+    pub march_s: f64,
+    /// Rounds of marches.
+    pub rounds: usize,
+    /// Probes marched.
+    pub probes_marched: usize,
+    /// Of those, the ones a shooting asked for (the rest were marched ahead on spare lanes
+    /// and not needed).
+    pub probes_used: usize,
 }
 
 impl GpuSweep {
@@ -82,6 +105,7 @@ impl GpuSweep {
                 ReadOnlyStorage,
                 ReadOnlyStorage,
                 Storage,
+                ReadOnlyStorage,
             ],
         )
         .map_err(gpu_err)?;
@@ -90,12 +114,18 @@ impl GpuSweep {
             table_kernel,
             sweep_kernel,
             max_batch: MAX_BATCH,
+            stats: std::sync::Mutex::new(SweepStats::default()),
         })
     }
 
     /// Opens a device as `choice` says and builds the pipelines.
     pub fn open(choice: &AdapterChoice) -> Result<GpuSweep> {
         GpuSweep::new(gpu_context(choice).map_err(gpu_err)?)
+    }
+
+    /// Where the time of the evaluations so far went.
+    pub fn stats(&self) -> SweepStats {
+        *self.stats.lock().expect("stats lock")
     }
 
     /// The adapter's label (goes into results).
@@ -125,37 +155,209 @@ impl GpuSweep {
         Ok(out)
     }
 
-    /// Designs per batch for a cycle of `n_steps` steps.
+    /// Designs in the device pool for a cycle of `n_steps` steps (the storage-binding limit).
     pub fn batch_size(&self, n_steps: usize, n_slots: u32) -> usize {
-        let per_design = n_steps as u64 * u64::from(n_slots) * 8;
+        let per_design = n_steps as u64 * u64::from(step_entries(n_slots)) * 8;
         let by_limit = max_items_per_binding(&self.ctx, per_design) as usize;
         by_limit.clamp(1, self.max_batch)
     }
 
+    /// One cycle: a pool of `batch_size` design slots on the device. Each round marches one
+    /// probe of every design in the pool; a design whose shooting is over leaves the pool and
+    /// the next design takes its slot (its candidate table is computed there first), so a design
+    /// that needs many probes never holds the others up.
     fn evaluate_cycle(
         &self,
         designs: &[Design],
         c: &Cycle,
         opt: &OptimalParams,
     ) -> Result<Vec<EvalRecord>> {
+        let ctx = &self.ctx;
         let steps = c.steps();
+        let n_steps = steps.len();
+        if designs.is_empty() {
+            return Ok(Vec::new());
+        }
+        if n_steps == 0 {
+            return Err(HevxError::Invalid(format!(
+                "cycle `{}` has no steps to evaluate",
+                c.name
+            )));
+        }
         let gsteps: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
         let n_slots = candidate_slots(opt.ratios, opt.torques);
-        let batch = self.batch_size(steps.len(), n_slots);
-        let steps_buf = storage_buffer(&self.ctx, "steps", &gsteps);
-        let mut out = Vec::with_capacity(designs.len());
-        for (b, chunk) in designs.chunks(batch).enumerate() {
-            out.extend(self.evaluate_batch(
-                b * batch,
-                chunk,
-                c,
-                &steps,
+        let pool = self.batch_size(n_steps, n_slots).min(designs.len());
+        let steps_buf = storage_buffer(ctx, "steps", &gsteps);
+        let designs_buf = storage_buffer(ctx, "designs", &vec![DesignGpu::zeroed(); pool]);
+        let table_buf = output_buffer(
+            ctx,
+            "candidate table",
+            (pool * n_steps) as u64 * u64::from(step_entries(n_slots)) * 8,
+        );
+        let info_buf = output_buffer(ctx, "step info", (pool * n_steps) as u64 * 16);
+        let table_wg = workgroups_for(ctx, n_steps as u32, WORKGROUP).map_err(gpu_err)?;
+        let distance_m: f64 = steps.iter().map(|s| s.v_mean_mps * s.dt_s).sum();
+
+        let lanes = speculation_lanes(ctx);
+        let mut slots: Vec<Option<PoolSlot>> = (0..pool).map(|_| None).collect();
+        let mut out: Vec<Option<EvalRecord>> = vec![None; designs.len()];
+        let mut next = 0usize;
+        let mut stats = SweepStats {
+            pool,
+            ..SweepStats::default()
+        };
+        loop {
+            // 1. Every design takes what has been marched for it; those whose shooting is over
+            //    leave the pool.
+            for slot in slots.iter_mut() {
+                let done = slot.as_mut().is_some_and(PoolSlot::advance);
+                if done {
+                    let s = slot.take().expect("checked");
+                    out[s.design] = Some(s.record(c, &steps, distance_m));
+                }
+            }
+            // 2. Free slots take the next designs; their tables are computed in place.
+            let mut filled = Vec::new();
+            for (k, slot) in slots.iter_mut().enumerate() {
+                if slot.is_none() && next < designs.len() {
+                    let v = Vehicle::new(&designs[next]);
+                    let g = DesignGpu::from_vehicle(&v);
+                    ctx.queue.write_buffer(
+                        &designs_buf,
+                        (k * std::mem::size_of::<DesignGpu>()) as u64,
+                        bytemuck::bytes_of(&g),
+                    );
+                    *slot = Some(PoolSlot::new(next, v, g, opt));
+                    filled.push(k);
+                    next += 1;
+                }
+            }
+            if !filled.is_empty() {
+                let t0 = std::time::Instant::now();
+                let params: Vec<wgpu::Buffer> = filled
+                    .iter()
+                    .map(|&k| {
+                        let p = SweepParamsGpu {
+                            design_begin: k as u32,
+                            build_front: 1,
+                            ..self.params(n_steps, opt, n_slots, 1, 0, table_wg[0] * WORKGROUP)
+                        };
+                        uniform_buffer(ctx, "table params", &p)
+                    })
+                    .collect();
+                let sets: Vec<Vec<&wgpu::Buffer>> = params
+                    .iter()
+                    .map(|p| vec![p, &designs_buf, &steps_buf, &table_buf, &info_buf])
+                    .collect();
+                self.table_kernel
+                    .dispatch_sequence(ctx, &sets, table_wg)
+                    .map_err(gpu_err)?;
+                let info: Vec<[f32; 4]> =
+                    read_buffer(ctx, &info_buf, pool * n_steps).map_err(gpu_err)?;
+                for &k in &filled {
+                    let s = slots[k].as_mut().expect("just filled");
+                    s.info = info[k * n_steps..(k + 1) * n_steps].to_vec();
+                    s.evals_per_march = s.info.iter().map(|x| front_or_all(x) as u64).sum();
+                }
+                stats.table_s += t0.elapsed().as_secs_f64();
+            }
+            // 3. The probe every design in the pool asks for; lanes to spare go to the probes
+            //    it would ask for next, were the pending one to end above or below the target.
+            let mut probes = Vec::new();
+            let mut owners = Vec::new();
+            let mut frontier = std::collections::VecDeque::new();
+            for (k, slot) in slots.iter_mut().enumerate() {
+                if let Some(s) = slot {
+                    if let Some(p) = s.shooter.next_probe() {
+                        probes.push(probe_gpu(k, p.lambda0, p.tie.soc, p.tie.band_kg_s));
+                        owners.push(k);
+                        frontier.push_back((k, s.shooter.clone()));
+                    }
+                }
+            }
+            let mut tries = 0;
+            while probes.len() < lanes && tries < 4 * lanes {
+                let Some((k, sh)) = frontier.pop_front() else {
+                    break;
+                };
+                for above in [true, false] {
+                    tries += 1;
+                    let Some((next, p)) = sh.speculate(above) else {
+                        continue;
+                    };
+                    let g = probe_gpu(k, p.lambda0, p.tie.soc, p.tie.band_kg_s);
+                    let s = slots[k].as_ref().expect("owner");
+                    let queued = probes
+                        .iter()
+                        .zip(&owners)
+                        .any(|(q, &o)| o == k && same_probe(q, &g));
+                    if s.lookup(&g).is_none() && !queued && probes.len() < lanes {
+                        probes.push(g);
+                        owners.push(k);
+                    }
+                    frontier.push_back((k, next));
+                }
+            }
+            if probes.is_empty() {
+                if next >= designs.len() && slots.iter().all(Option::is_none) {
+                    break;
+                }
+                continue;
+            }
+            let mut front = vec![0u32; n_steps];
+            for &k in &owners {
+                let s = slots[k].as_ref().expect("owner");
+                for (f, i) in front.iter_mut().zip(&s.info) {
+                    *f = (*f).max(i[2] as u32);
+                }
+            }
+            let start: Vec<ProbeStateGpu> = owners
+                .iter()
+                .zip(&probes)
+                .map(|(&k, p)| {
+                    let s = slots[k].as_ref().expect("owner");
+                    ProbeStateGpu::start(s.gpu.bat_soc_initial, p.lambda0)
+                })
+                .collect();
+            let t0 = std::time::Instant::now();
+            let results = self.run_probes(
+                &designs_buf,
                 &steps_buf,
+                &table_buf,
+                &info_buf,
+                &probes,
+                &start,
+                &front,
                 opt,
                 n_slots,
-            )?);
+            )?;
+            stats.march_s += t0.elapsed().as_secs_f64();
+            stats.rounds += 1;
+            stats.probes_marched += probes.len();
+            // 4. Every march is kept by its design.
+            for ((r, &k), p) in results.iter().zip(&owners).zip(&probes) {
+                let s = slots[k].as_mut().expect("owner");
+                s.marched.push((*p, *r));
+            }
         }
-        Ok(out)
+        stats.probes_used = out
+            .iter()
+            .flatten()
+            .map(|r| r.shooting_iterations.unwrap_or(0) as usize)
+            .sum();
+        {
+            let mut total = self.stats.lock().expect("stats lock");
+            total.pool = stats.pool;
+            total.table_s += stats.table_s;
+            total.march_s += stats.march_s;
+            total.rounds += stats.rounds;
+            total.probes_marched += stats.probes_marched;
+            total.probes_used += stats.probes_used;
+        }
+        Ok(out
+            .into_iter()
+            .map(|r| r.expect("every design evaluated"))
+            .collect())
     }
 
     fn params(
@@ -175,194 +377,26 @@ impl GpuSweep {
             n_designs: n_designs as u32,
             n_probes: n_probes as u32,
             row_stride,
-            step_begin: 0,
+            loop_budget: march_loop_budget(SWEEP_WORKGROUP),
             gamma_high_kg_s: opt.gamma_high_kg_s as f32,
             gamma_low_kg_s: opt.gamma_low_kg_s as f32,
             step_end: n_steps as u32,
-            _pad0: 0,
+            design_begin: 0,
+            build_front: 1,
+            front_capacity: FRONT_CAPACITY,
+            _pad1: 0,
+            _pad2: 0,
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn evaluate_batch(
-        &self,
-        first_id: usize,
-        designs: &[Design],
-        c: &Cycle,
-        steps: &[crate::cycle::Step],
-        steps_buf: &wgpu::Buffer,
-        opt: &OptimalParams,
-        n_slots: u32,
-    ) -> Result<Vec<EvalRecord>> {
-        let ctx = &self.ctx;
-        let n = designs.len();
-        let n_steps = steps.len();
-        let vehicles: Vec<Vehicle> = designs.iter().map(Vehicle::new).collect();
-        let gdesigns: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
-        let designs_buf = storage_buffer(ctx, "designs", &gdesigns);
-
-        // 1. Candidate tables of the whole batch.
-        let items = (n * n_steps) as u32;
-        let wg = workgroups_for(ctx, items, WORKGROUP).map_err(gpu_err)?;
-        let params = self.params(n_steps, opt, n_slots, n, 0, wg[0] * WORKGROUP);
-        let params_buf = uniform_buffer(ctx, "table params", &params);
-        let table_buf = output_buffer(
-            ctx,
-            "candidate table",
-            (n * n_steps) as u64 * u64::from(n_slots) * 8,
-        );
-        let info_buf = output_buffer(ctx, "step info", (n * n_steps) as u64 * 8);
-        self.table_kernel
-            .dispatch(
-                ctx,
-                &[&params_buf, &designs_buf, steps_buf, &table_buf, &info_buf],
-                wg,
-            )
-            .map_err(gpu_err)?;
-        let info: Vec<[f32; 2]> = read_buffer(ctx, &info_buf, n * n_steps).map_err(gpu_err)?;
-
-        // 2. Shooting: one probe per still-shooting design per dispatch.
-        let mut shooters: Vec<Shooter> = vehicles
-            .iter()
-            .map(|v| {
-                let soc0 = v.battery.soc_initial;
-                Shooter::new(
-                    pmp_lambda_guess(v, soc0),
-                    soc0,
-                    opt.soc_tolerance,
-                    opt.max_iterations,
-                    opt.tie_kg_s,
-                )
-            })
-            .collect();
-        let evals_per_march: Vec<u64> = (0..n)
-            .map(|i| {
-                info[i * n_steps..(i + 1) * n_steps]
-                    .iter()
-                    .map(|x| x[1] as u64)
-                    .sum()
-            })
-            .collect();
-        loop {
-            let mut probes = Vec::new();
-            let mut owners = Vec::new();
-            for (i, sh) in shooters.iter_mut().enumerate() {
-                if let Some(p) = sh.next_probe() {
-                    probes.push(probe_gpu(i, p.lambda0, p.tie.soc, p.tie.band_kg_s));
-                    owners.push(i);
-                }
-            }
-            if probes.is_empty() {
-                break;
-            }
-            let results = self.run_probes(
-                &designs_buf,
-                steps_buf,
-                &table_buf,
-                &probes,
-                &gdesigns,
-                n_steps,
-                opt,
-                n_slots,
-            )?;
-            for (r, &i) in results.iter().zip(&owners) {
-                shooters[i].feed(march_of(r, evals_per_march[i]));
-            }
-        }
-
-        // 3. The chosen probe of every design once more, for its fuel, SOC and ΔE.
-        let finals: Vec<ProbeGpu> = shooters
-            .iter()
-            .enumerate()
-            .map(|(i, sh)| {
-                let s = sh.shot().expect("shooting finished");
-                probe_gpu(i, s.lambda0, s.tie.soc, s.tie.band_kg_s)
-            })
-            .collect();
-        let results = self.run_probes(
-            &designs_buf,
-            steps_buf,
-            &table_buf,
-            &finals,
-            &gdesigns,
-            n_steps,
-            opt,
-            n_slots,
-        )?;
-
-        let distance_m: f64 = steps.iter().map(|s| s.v_mean_mps * s.dt_s).sum();
-        let mut out = Vec::with_capacity(n);
-        for i in 0..n {
-            let shot = shooters[i].shot().expect("shooting finished");
-            let r = &results[i];
-            let v = &vehicles[i];
-            let unmet_s: f64 = info[i * n_steps..(i + 1) * n_steps]
-                .iter()
-                .zip(steps)
-                .filter(|(x, _)| f64::from(x[0]) > UNMET_TOL_NM)
-                .map(|(_, s)| s.dt_s)
-                .sum();
-            let fuel_kg = f64::from(r.fuel_kg);
-            let fuel_l = fuel_kg / v.engine.fuel_density_kg_per_l;
-            let fuel_j = fuel_kg * v.engine.lhv_j_per_kg;
-            let mut reason = shot.reason.clone();
-            if unmet_s > 0.0 {
-                let first = info[i * n_steps..(i + 1) * n_steps]
-                    .iter()
-                    .position(|x| f64::from(x[0]) > UNMET_TOL_NM)
-                    .map(|k| c.time_s[k + 1])
-                    .unwrap_or(0.0);
-                let follow = format!("cannot follow the cycle: {unmet_s:.0} s of demand beyond the engine and ISA (first at t = {first:.0} s)");
-                reason = Some(match reason {
-                    Some(x) => format!("{follow}; {x}"),
-                    None => follow,
-                });
-            }
-            if reason.is_none() && r.stuck_step >= 0 {
-                reason = Some(format!(
-                    "no admissible control at step {} (battery voltage limit)",
-                    r.stuck_step
-                ));
-            }
-            out.push(EvalRecord {
-                design_id: first_id + i,
-                design: v.name.clone(),
-                cycle: c.name.clone(),
-                controller: "pmp".into(),
-                mass_kg: v.mass.total_kg,
-                fuel_kg,
-                mpg: (fuel_l > 0.0).then(|| (distance_m / M_PER_MI) / (fuel_l / L_PER_GAL)),
-                l_per_100km: if distance_m > 0.0 {
-                    fuel_l / (distance_m / 1e5)
-                } else {
-                    0.0
-                },
-                soc_initial: v.battery.soc_initial,
-                soc_final: f64::from(r.soc),
-                delta_e_over_fuel: if fuel_j > 0.0 {
-                    f64::from(r.battery_j) / fuel_j
-                } else {
-                    0.0
-                },
-                lambda0: Some(shot.lambda0),
-                shooting_iterations: Some(shot.iterations),
-                converged: Some(shot.converged),
-                unmet_demand_s: unmet_s,
-                feasible: reason.is_none(),
-                infeasible_reason: reason,
-                candidate_evaluations: shot.evaluations + evals_per_march[i],
-            });
-        }
-        Ok(out)
-    }
-
-    /// Marches `probes` over a given candidate table (uploaded), as a sweep would: for testing the
-    /// kernel against its twin.
+    /// Marches `probes` over a given candidate table and its step info (uploaded), as a sweep
+    /// would: for testing the kernel against its twin.
     pub fn march_table(
         &self,
         designs: &[DesignGpu],
         steps: &[StepGpu],
         table: &[[f32; 2]],
+        step_info: &[[f32; 4]],
         probes: &[ProbeGpu],
         opt: &OptimalParams,
     ) -> Result<Vec<ProbeStateGpu>> {
@@ -371,67 +405,240 @@ impl GpuSweep {
         let d = storage_buffer(ctx, "designs", designs);
         let s = storage_buffer(ctx, "steps", steps);
         let t = storage_buffer(ctx, "table", table);
-        self.run_probes(&d, &s, &t, probes, designs, steps.len(), opt, n_slots)
+        let i = storage_buffer(ctx, "step info", step_info);
+        let n_steps = steps.len();
+        let mut front = vec![0u32; n_steps];
+        for p in probes {
+            let rows = &step_info[p.design as usize * n_steps..][..n_steps];
+            for (f, x) in front.iter_mut().zip(rows) {
+                *f = (*f).max(x[2] as u32);
+            }
+        }
+        let start: Vec<ProbeStateGpu> = probes
+            .iter()
+            .map(|p| ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0))
+            .collect();
+        self.run_probes(&d, &s, &t, &i, probes, &start, &front, opt, n_slots)
     }
 
-    /// Marches every probe over the whole cycle, in dispatches of at most
-    /// [`steps_per_dispatch`] steps, and returns the final states.
+    /// Marches every probe over the whole cycle from `start` and returns the final states. A
+    /// dispatch takes each probe as far as its loop budget allows; as many dispatches are
+    /// queued as [`march_segments`] says the longest front of each step (`front`) needs, one
+    /// more for steps where every admissible candidate is searched, and more if a probe is
+    /// still behind.
     #[allow(clippy::too_many_arguments)]
     fn run_probes(
         &self,
         designs_buf: &wgpu::Buffer,
         steps_buf: &wgpu::Buffer,
         table_buf: &wgpu::Buffer,
+        info_buf: &wgpu::Buffer,
         probes: &[ProbeGpu],
-        gdesigns: &[DesignGpu],
-        n_steps: usize,
+        start: &[ProbeStateGpu],
+        front: &[u32],
         opt: &OptimalParams,
         n_slots: u32,
     ) -> Result<Vec<ProbeStateGpu>> {
         let ctx = &self.ctx;
+        let n_steps = front.len();
+        if pmp_step_loops(n_slots, true) > march_loop_budget(SWEEP_WORKGROUP) {
+            return Err(HevxError::Invalid(format!(
+                "{n_slots} candidate slots a step exceed what one GPU invocation may loop over (ratios × torques too large)"
+            )));
+        }
         let wg = workgroups_for(ctx, probes.len() as u32, SWEEP_WORKGROUP).map_err(gpu_err)?;
         let probes_buf = storage_buffer(ctx, "probes", probes);
-        let start: Vec<ProbeStateGpu> = probes
+        let states_buf = storage_buffer(ctx, "probe states", start);
+        let p = self.params(
+            n_steps,
+            opt,
+            n_slots,
+            0,
+            probes.len(),
+            wg[0] * SWEEP_WORKGROUP,
+        );
+        let params_buf = uniform_buffer(ctx, "sweep params", &p);
+        let set = vec![
+            &params_buf,
+            designs_buf,
+            steps_buf,
+            table_buf,
+            &probes_buf,
+            &states_buf,
+            info_buf,
+        ];
+        let mut dispatches = march_segments(front, march_loop_budget(SWEEP_WORKGROUP)).len() + 1;
+        let mut behind_at = 0u32;
+        loop {
+            self.sweep_kernel
+                .dispatch_repeated(ctx, &set, wg, dispatches as u32)
+                .map_err(gpu_err)?;
+            let states: Vec<ProbeStateGpu> =
+                read_buffer(ctx, &states_buf, probes.len()).map_err(gpu_err)?;
+            let behind = states
+                .iter()
+                .filter(|s| s.stuck_step < 0 && (s.next_step as usize) < n_steps)
+                .map(|s| s.next_step)
+                .min();
+            match behind {
+                None => return Ok(states),
+                Some(k) if k <= behind_at && behind_at > 0 => {
+                    return Err(HevxError::Invalid(format!(
+                        "GPU: a probe of pmp_sweep made no progress past step {k}"
+                    )))
+                }
+                Some(k) => behind_at = k,
+            }
+            dispatches = 2;
+        }
+    }
+}
+
+/// One design in the device pool: its shooting, its table's step info, and every probe it
+/// has marched (the chosen one's state gives the record, with no march again).
+struct PoolSlot {
+    design: usize,
+    vehicle: Vehicle,
+    gpu: DesignGpu,
+    shooter: Shooter,
+    info: Vec<[f32; 4]>,
+    /// Candidate evaluations of one march (the fronts' lengths).
+    evals_per_march: u64,
+    marched: Vec<(ProbeGpu, ProbeStateGpu)>,
+}
+
+impl PoolSlot {
+    fn new(design: usize, vehicle: Vehicle, gpu: DesignGpu, opt: &OptimalParams) -> PoolSlot {
+        let soc0 = vehicle.battery.soc_initial;
+        let shooter = Shooter::new(
+            pmp_lambda_guess(&vehicle, soc0),
+            soc0,
+            opt.soc_tolerance,
+            opt.max_iterations,
+            opt.tie_kg_s,
+        );
+        PoolSlot {
+            design,
+            vehicle,
+            gpu,
+            shooter,
+            info: Vec::new(),
+            evals_per_march: 0,
+            marched: Vec::new(),
+        }
+    }
+
+    /// The march of probe `g`, if one was made (the kernel sees only the f32 probe, so an
+    /// equal f32 probe marches alike).
+    fn lookup(&self, g: &ProbeGpu) -> Option<ProbeStateGpu> {
+        self.marched
             .iter()
-            .map(|p| ProbeStateGpu::start(gdesigns[p.design as usize].bat_soc_initial, p.lambda0))
-            .collect();
-        let states_buf = storage_buffer(ctx, "probe states", &start);
-        let seg = steps_per_dispatch(n_slots) as usize;
-        let params: Vec<wgpu::Buffer> = (0..n_steps)
-            .step_by(seg)
-            .map(|k0| {
-                let p = SweepParamsGpu {
-                    step_begin: k0 as u32,
-                    step_end: (k0 + seg).min(n_steps) as u32,
-                    ..self.params(
-                        n_steps,
-                        opt,
-                        n_slots,
-                        gdesigns.len(),
-                        probes.len(),
-                        wg[0] * SWEEP_WORKGROUP,
-                    )
-                };
-                uniform_buffer(ctx, "sweep params", &p)
-            })
-            .collect();
-        let sets: Vec<Vec<&wgpu::Buffer>> = params
+            .find(|(p, _)| same_probe(p, g))
+            .map(|(_, r)| *r)
+    }
+
+    /// Feeds the shooting every probe it asks for that has been marched; true when it is over.
+    fn advance(&mut self) -> bool {
+        loop {
+            let Some(p) = self.shooter.next_probe() else {
+                return true;
+            };
+            let Some(r) = self.lookup(&probe_gpu(0, p.lambda0, p.tie.soc, p.tie.band_kg_s)) else {
+                return false;
+            };
+            let evals = self.evals_per_march;
+            self.shooter.feed(march_of(&r, evals));
+        }
+    }
+
+    /// The record of a design whose shooting is over.
+    fn record(&self, c: &Cycle, steps: &[crate::cycle::Step], distance_m: f64) -> EvalRecord {
+        let shot = self.shooter.shot().expect("shooting finished");
+        let chosen = probe_gpu(0, shot.lambda0, shot.tie.soc, shot.tie.band_kg_s);
+        let r = self.lookup(&chosen).expect("the chosen probe was marched");
+        let v = &self.vehicle;
+        let info = &self.info;
+        let unmet_s: f64 = info
             .iter()
-            .map(|p| {
-                vec![
-                    p,
-                    designs_buf,
-                    steps_buf,
-                    table_buf,
-                    &probes_buf,
-                    &states_buf,
-                ]
-            })
-            .collect();
-        self.sweep_kernel
-            .dispatch_sequence(ctx, &sets, wg)
-            .map_err(gpu_err)?;
-        read_buffer(ctx, &states_buf, probes.len()).map_err(gpu_err)
+            .zip(steps)
+            .filter(|(x, _)| f64::from(x[0]) > UNMET_TOL_NM)
+            .map(|(_, s)| s.dt_s)
+            .sum();
+        let fuel_kg = f64::from(r.fuel_kg);
+        let fuel_l = fuel_kg / v.engine.fuel_density_kg_per_l;
+        let fuel_j = fuel_kg * v.engine.lhv_j_per_kg;
+        let mut reason = shot.reason.clone();
+        if unmet_s > 0.0 {
+            let first = info
+                .iter()
+                .position(|x| f64::from(x[0]) > UNMET_TOL_NM)
+                .map(|k| c.time_s[k + 1])
+                .unwrap_or(0.0);
+            let follow = format!("cannot follow the cycle: {unmet_s:.0} s of demand beyond the engine and ISA (first at t = {first:.0} s)");
+            reason = Some(match reason {
+                Some(x) => format!("{follow}; {x}"),
+                None => follow,
+            });
+        }
+        if reason.is_none() && r.stuck_step >= 0 {
+            reason = Some(format!(
+                "no admissible control at step {} (battery voltage limit)",
+                r.stuck_step
+            ));
+        }
+        EvalRecord {
+            design_id: self.design,
+            design: v.name.clone(),
+            cycle: c.name.clone(),
+            controller: "pmp".into(),
+            mass_kg: v.mass.total_kg,
+            fuel_kg,
+            mpg: (fuel_l > 0.0).then(|| (distance_m / M_PER_MI) / (fuel_l / L_PER_GAL)),
+            l_per_100km: if distance_m > 0.0 {
+                fuel_l / (distance_m / 1e5)
+            } else {
+                0.0
+            },
+            soc_initial: v.battery.soc_initial,
+            soc_final: f64::from(r.soc),
+            delta_e_over_fuel: if fuel_j > 0.0 {
+                f64::from(r.battery_j) / fuel_j
+            } else {
+                0.0
+            },
+            lambda0: Some(shot.lambda0),
+            shooting_iterations: Some(shot.iterations),
+            converged: Some(shot.converged),
+            unmet_demand_s: unmet_s,
+            feasible: reason.is_none(),
+            infeasible_reason: reason,
+            candidate_evaluations: shot.evaluations,
+        }
+    }
+}
+
+/// Whether two probes march alike on their designs (everything but the design index).
+fn same_probe(a: &ProbeGpu, b: &ProbeGpu) -> bool {
+    a.lambda0 == b.lambda0 && a.tie_soc == b.tie_soc && a.tie_band_kg_s == b.tie_band_kg_s
+}
+
+/// Candidates a march searches at a step with this step info (the front where there is one).
+fn front_or_all(info: &[f32; 4]) -> f32 {
+    if info[2] > 0.0 {
+        info[2]
+    } else {
+        info[1]
+    }
+}
+
+/// Probes a round fills with speculation: on a software adapter a workgroup a core (its
+/// threads; lanes beyond are not free there), on a real GPU a thousand.
+fn speculation_lanes(ctx: &GpuContext) -> usize {
+    if ctx.info.device_type == wgpu::DeviceType::Cpu {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        cores * SWEEP_WORKGROUP as usize
+    } else {
+        1024
     }
 }
 

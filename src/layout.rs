@@ -190,13 +190,22 @@ pub struct SweepParamsGpu {
     pub n_probes: u32,
     /// Invocations per row of workgroups (x extent × workgroup size), for 2-D dispatches.
     pub row_stride: u32,
-    /// First step this dispatch of `pmp_sweep` marches.
-    pub step_begin: u32,
+    /// Loop iterations one invocation of `pmp_sweep` may run (see [`LOOP_BUDGET`]): a probe
+    /// stops before a step that would exceed it and carries on in the next dispatch.
+    pub loop_budget: u32,
     pub gamma_high_kg_s: f32,
     pub gamma_low_kg_s: f32,
-    /// One past the last step this dispatch of `pmp_sweep` marches.
+    /// `pmp_sweep` marches each probe from its state's `next_step` up to this step.
     pub step_end: u32,
-    pub _pad0: u32,
+    /// First design (pool slot) this dispatch of `candidate_table` tabulates.
+    pub design_begin: u32,
+    /// 1: `candidate_table` reduces each step to its candidate front (what `pmp_sweep`
+    /// marches over); 0: it leaves every slot in place (for testing the model port).
+    pub build_front: u32,
+    /// Entries of a step's front after its `n_slots` candidates ([`FRONT_CAPACITY`]).
+    pub front_capacity: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
 /// One co-state probe. Mirrors `ProbeGpu` in `shaders/shared/layout.wgsl`.
@@ -211,7 +220,7 @@ pub struct ProbeGpu {
 }
 
 /// The state of one probe's march, carried between the dispatches that march a cycle in
-/// segments (llvmpipe ends a shader invocation's loops after 65 535 iterations in all, so no
+/// parts (llvmpipe ends a shader invocation's loops after 65 535 iterations in all, so no
 /// dispatch may loop more). Mirrors `ProbeStateGpu` in `shaders/shared/layout.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
@@ -223,7 +232,8 @@ pub struct ProbeStateGpu {
     pub battery_j: f32,
     /// First step with no admissible candidate, or −1.
     pub stuck_step: i32,
-    pub _pad0: u32,
+    /// The next step to march.
+    pub next_step: u32,
     pub _pad1: u32,
     pub _pad2: u32,
 }
@@ -237,18 +247,47 @@ impl ProbeStateGpu {
             fuel_kg: 0.0,
             battery_j: 0.0,
             stuck_step: -1,
-            _pad0: 0,
+            next_step: 0,
             _pad1: 0,
             _pad2: 0,
         }
     }
 }
 
-/// Steps one dispatch of `pmp_sweep` may march for `n_slots` candidates per step: each step
-/// loops twice over its slots, and llvmpipe stops an invocation's loops after 65 535
-/// iterations in all.
-pub fn steps_per_dispatch(n_slots: u32) -> u32 {
-    (65_000 / (2 * n_slots + 1)).max(1)
+/// Loop iterations a shader may run: llvmpipe ends an invocation's loops after 65 535
+/// iterations in all, silently (with a margin here). It counts an iteration once for the SIMD
+/// vector of a workgroup's invocations however many lanes are active, so invocations of one
+/// workgroup that loop at different times add up: each of `pmp_sweep`'s probes gets
+/// [`march_loop_budget`].
+pub const LOOP_BUDGET: u64 = 65_000;
+
+/// The loop budget of one `pmp_sweep` invocation in workgroups of `workgroup` invocations.
+pub fn march_loop_budget(workgroup: u32) -> u32 {
+    (LOOP_BUDGET / u64::from(workgroup.max(1))) as u32
+}
+
+/// The parts `[begin, end)` into which a probe's loop budget cuts its march of a cycle whose
+/// steps have fronts of `front[k]` candidates (each step loops
+/// [`crate::cpu::pmp_sweep::pmp_step_loops`] times at most; a probe stops before the step that would
+/// take it past `budget`). Their number is how many dispatches march the cycle. Empty for no
+/// steps.
+pub fn march_segments(front: &[u32], budget: u32) -> Vec<(u32, u32)> {
+    let mut out = Vec::new();
+    let mut begin = 0usize;
+    let mut used = 0u64;
+    for (k, &n) in front.iter().enumerate() {
+        let cost = u64::from(crate::cpu::pmp_sweep::pmp_step_loops(n, true));
+        if k > begin && used + cost > u64::from(budget) {
+            out.push((begin as u32, k as u32));
+            begin = k;
+            used = 0;
+        }
+        used += cost;
+    }
+    if begin < front.len() {
+        out.push((begin as u32, front.len() as u32));
+    }
+    out
 }
 
 /// The shared WGSL every kernel is assembled with, in order.
@@ -284,6 +323,21 @@ pub fn kernel_source(name: &str) -> String {
     crate::gpu::assemble(&shared, kernel)
 }
 
+/// Tie band, kg/s, a candidate front is built for: the front keeps every candidate within this
+/// much fuel of the staircase, so ties in any band up to it — the shooting's widest is
+/// [`crate::control::shooting::MAX_TIE_BAND_KG_S`] — are broken as over every candidate.
+/// Mirrors `FRONT_TIE_BAND_KG_S` in `shaders/shared/layout.wgsl`.
+pub const FRONT_TIE_BAND_KG_S: f32 = 1.1e-6;
+
+/// Entries kept for a step's candidate front (a longer front is not built: the march then
+/// searches every admissible candidate of the step).
+pub const FRONT_CAPACITY: u32 = 224;
+
+/// Entries of a step's region of the candidate table: its candidate slots, then its front.
+pub fn step_entries(n_slots: u32) -> u32 {
+    n_slots + FRONT_CAPACITY
+}
+
 /// Candidate slots of a step for a grid.
 pub fn candidate_slots(n_ratios: u32, n_torques: u32) -> u32 {
     n_ratios + n_ratios * (n_torques + 1)
@@ -295,14 +349,43 @@ mod tests {
 
     #[test]
     fn sizes_match_the_wgsl_structs() {
-        // Sizes of the WGSL structs (all 4-byte scalars): 56, 8, 12, 4 and 8 scalars.
+        // Sizes of the WGSL structs (all 4-byte scalars): 56, 8, 16, 4 and 8 scalars.
         assert_eq!(std::mem::size_of::<DesignGpu>(), 56 * 4);
         assert_eq!(std::mem::size_of::<StepGpu>(), 32);
-        assert_eq!(std::mem::size_of::<SweepParamsGpu>(), 48);
+        assert_eq!(std::mem::size_of::<SweepParamsGpu>(), 64);
         assert_eq!(std::mem::size_of::<ProbeGpu>(), 16);
         assert_eq!(std::mem::size_of::<ProbeStateGpu>(), 32);
         assert_eq!(std::mem::size_of::<DesignGpu>() % 16, 0);
         assert_eq!(candidate_slots(16, 32), 544);
+    }
+
+    #[test]
+    fn march_segments_cover_the_cycle_within_the_loop_budget() {
+        let budget = march_loop_budget(8);
+        assert_eq!(budget, 8125);
+        // 544-candidate steps: 1 + 2·136 = 273 iterations, 29 steps a part.
+        let full = vec![544u32; 1370];
+        let segs = march_segments(&full, budget);
+        assert_eq!(segs[0], (0, 29));
+        assert_eq!(segs.len(), 1370usize.div_ceil(29));
+        // Mixed fronts: contiguous, complete, each within the budget, none extendable.
+        let front: Vec<u32> = (0..5000).map(|k| (k * 7919 % 300) as u32).collect();
+        let segs = march_segments(&front, budget);
+        let cost = |a: u32, b: u32| -> u64 {
+            (a..b)
+                .map(|k| 1 + 2 * u64::from(front[k as usize]).div_ceil(4))
+                .sum()
+        };
+        assert_eq!(segs.first().unwrap().0, 0);
+        assert_eq!(segs.last().unwrap().1, 5000);
+        for w in segs.windows(2) {
+            assert_eq!(w[0].1, w[1].0);
+            assert!(cost(w[0].0, w[0].1 + 1) > u64::from(budget));
+        }
+        assert!(segs
+            .iter()
+            .all(|&(a, b)| b > a && cost(a, b) <= u64::from(budget)));
+        assert!(march_segments(&[], budget).is_empty());
     }
 
     /// The WGSL mirrors, as naga lays them out, have the sizes of the Rust structs.

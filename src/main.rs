@@ -573,6 +573,7 @@ fn cmd_bench(
         "candidate_evaluations": evals,
         "candidate_evaluations_per_s": evals as f64 / wall,
         "feasible_designs": feasible,
+        "gpu": gpu.as_ref().map(|g| g.stats()),
     });
     if json {
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -598,6 +599,19 @@ fn cmd_bench(
         println!("designs_per_s                {:.2}", n as f64 / wall);
         println!("candidate_evaluations        {evals}");
         println!("candidate_evaluations_per_s  {:.3e}", evals as f64 / wall);
+        if let Some(g) = &gpu {
+            let st = g.stats();
+            println!(
+                "gpu_pool                     {} designs on the device at once",
+                st.pool
+            );
+            println!("gpu_table_s                  {:.2}", st.table_s);
+            println!("gpu_march_s                  {:.2}", st.march_s);
+            println!(
+                "gpu_rounds                   {} ({} probes marched, {} used by the shootings)",
+                st.rounds, st.probes_marched, st.probes_used
+            );
+        }
     }
     Ok(())
 }

@@ -10,29 +10,25 @@ use hevx::gpu::kernel::{
     output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, Binding,
     ComputeKernel,
 };
-use hevx::layout::{candidate_slots, kernel_source, DesignGpu, StepGpu, SweepParamsGpu};
+use hevx::layout::{
+    candidate_slots, kernel_source, step_entries, DesignGpu, StepGpu, SweepParamsGpu,
+};
 use hevx::model::Vehicle;
 
 fn sweep() -> Option<GpuSweep> {
     hevx::gpu::test_context().map(|ctx| GpuSweep::new(ctx).expect("pipelines build"))
 }
 
-/// The device's candidate table (f32 port of the model) equals the twin's (f64 model) slot by
-/// slot: the same slots admissible, fuel and battery power within f32 accuracy.
-#[test]
-fn candidate_table_kernel_matches_its_twin() {
-    let Some(g) = sweep() else { return };
+/// Runs the `candidate_table` kernel over `vehicles` on `steps`: (table, step info).
+fn device_table(
+    g: &GpuSweep,
+    vehicles: &[Vehicle],
+    steps: &[hevx::cycle::Step],
+    opt: &OptimalParams,
+    build_front: bool,
+) -> (Vec<[f32; 2]>, Vec<[f32; 4]>) {
     let ctx = &g.ctx;
-    let opt = OptimalParams::default();
-    let mut designs = vec![Design::baseline()];
-    designs.extend(hevx::evaluate::random_designs(3, 5, &Default::default()));
-    let more = hevx::evaluate::random_designs(32, 1, &Default::default());
-    designs.push(more[0].clone());
-    designs.push(more[14].clone());
-    let c = cycle::built_in("udds").unwrap();
-    let steps = c.steps();
     let n_slots = candidate_slots(opt.ratios, opt.torques);
-    let vehicles: Vec<Vehicle> = designs.iter().map(Vehicle::new).collect();
     let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
     let gs: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
     let n = gd.len() * steps.len();
@@ -43,13 +39,11 @@ fn candidate_table_kernel_matches_its_twin() {
         n_torques: opt.torques,
         n_slots,
         n_designs: gd.len() as u32,
-        n_probes: 0,
         row_stride: wg[0] * 64,
-        step_begin: 0,
-        gamma_high_kg_s: 0.0,
-        gamma_low_kg_s: 0.0,
         step_end: steps.len() as u32,
-        _pad0: 0,
+        front_capacity: hevx::layout::FRONT_CAPACITY,
+        build_front: u32::from(build_front),
+        ..bytemuck::Zeroable::zeroed()
     };
     use Binding::*;
     let k = ComputeKernel::new(
@@ -63,17 +57,45 @@ fn candidate_table_kernel_matches_its_twin() {
     let pb = uniform_buffer(ctx, "p", &params);
     let db = storage_buffer(ctx, "d", &gd);
     let sb = storage_buffer(ctx, "s", &gs);
-    let tb = output_buffer(ctx, "t", n as u64 * u64::from(n_slots) * 8);
-    let ib = output_buffer(ctx, "i", n as u64 * 8);
+    let tb = output_buffer(ctx, "t", n as u64 * u64::from(step_entries(n_slots)) * 8);
+    let ib = output_buffer(ctx, "i", n as u64 * 16);
     k.dispatch(ctx, &[&pb, &db, &sb, &tb, &ib], wg).unwrap();
-    let table: Vec<[f32; 2]> = read_buffer(ctx, &tb, n * n_slots as usize).unwrap();
-    let info: Vec<[f32; 2]> = read_buffer(ctx, &ib, n).unwrap();
+    (
+        read_buffer(ctx, &tb, n * step_entries(n_slots) as usize).unwrap(),
+        read_buffer(ctx, &ib, n).unwrap(),
+    )
+}
+
+fn table_designs() -> Vec<Vehicle> {
+    let mut designs = vec![Design::baseline()];
+    designs.extend(hevx::evaluate::random_designs(3, 5, &Default::default()));
+    let more = hevx::evaluate::random_designs(32, 1, &Default::default());
+    designs.push(more[0].clone());
+    designs.push(more[14].clone());
+    designs.iter().map(Vehicle::new).collect()
+}
+
+/// The device's candidate table (f32 port of the model) equals the twin's (f64 model) slot by
+/// slot: the same slots admissible, fuel and battery power within f32 accuracy.
+#[test]
+fn candidate_table_kernel_matches_its_twin() {
+    let Some(g) = sweep() else { return };
+    let opt = OptimalParams::default();
+    let c = cycle::built_in("udds").unwrap();
+    let steps = c.steps();
+    let n_slots = candidate_slots(opt.ratios, opt.torques);
+    let vehicles = table_designs();
+    let (table, info) = device_table(&g, &vehicles, &steps, &opt, false);
     let mut mismatches = Vec::new();
     for (di, v) in vehicles.iter().enumerate() {
-        let (twin, unmet) = candidate_table(v, &steps, opt.ratios, opt.torques);
-        let base = di * steps.len() * n_slots as usize;
+        let (twin, twin_info) = candidate_table(v, &steps, opt.ratios, opt.torques, false);
+        let per_step = step_entries(n_slots) as usize;
+        let base = di * steps.len() * per_step;
         for (i, (a, b)) in table[base..base + twin.len()].iter().zip(&twin).enumerate() {
-            let (k, slot) = (i / n_slots as usize, i % n_slots as usize);
+            let (k, slot) = (i / per_step, i % per_step);
+            if slot >= n_slots as usize {
+                continue;
+            }
             let same_admissible = (a[0] >= 0.0) == (b[0] >= 0.0);
             let close = |x: f32, y: f32, scale: f32| (x - y).abs() <= 2e-3 * y.abs().max(scale);
             if !same_admissible
@@ -84,17 +106,17 @@ fn candidate_table_kernel_matches_its_twin() {
                 ));
             }
         }
-        for (k, u) in unmet.iter().enumerate() {
+        for (k, t) in twin_info.iter().enumerate() {
             let gi = info[di * steps.len() + k];
             assert!(
-                (gi[0] - u).abs() <= 1e-2 * u.abs().max(1.0),
-                "design {di} step {k}: unmet {} vs {u}",
-                gi[0]
+                (gi[0] - t[0]).abs() <= 1e-2 * t[0].abs().max(1.0),
+                "design {di} step {k}: unmet {} vs {}",
+                gi[0],
+                t[0]
             );
         }
     }
-    // f32 rounding may flip the few slots that sit exactly on a limit; allow 0.1 % of slots.
-    let total = table.len();
+    let total = vehicles.len() * steps.len() * n_slots as usize;
     let shown: Vec<_> = mismatches.iter().take(20).cloned().collect();
     // Slots at a limit (battery power rating, an engine surplus the ISA just absorbs) may fall
     // either side in f32: allow 0.5 % of slots; the parity of the results is tested end to end.
@@ -103,6 +125,82 @@ fn candidate_table_kernel_matches_its_twin() {
         "{} of {total} slots differ, e.g.:\n{}",
         mismatches.len(),
         shown.join("\n")
+    );
+}
+
+/// The device's candidate fronts: its packed candidates are its admissible slots; its front
+/// (staircase and candidates within the band) is exactly what the twin's `candidate_front`
+/// makes of them, and its staircase holds, at every step, the least Hamiltonian of all of them
+/// for λ ≤ 0; fronts are built at nearly every step, with staircases of nearly the same length
+/// as the twin's of the f64 model.
+#[test]
+fn candidate_front_kernel_matches_its_twin() {
+    let Some(g) = sweep() else { return };
+    let opt = OptimalParams::default();
+    let c = cycle::built_in("udds").unwrap();
+    let steps = c.steps();
+    let n_slots = candidate_slots(opt.ratios, opt.torques) as usize;
+    let per_step = step_entries(n_slots as u32) as usize;
+    let vehicles = table_designs();
+    let (raw, _) = device_table(&g, &vehicles, &steps, &opt, false);
+    let (table, info) = device_table(&g, &vehicles, &steps, &opt, true);
+    let (mut rows, mut same_len, mut built) = (0usize, 0usize, 0usize);
+    let key = |a: &[f32; 2], b: &[f32; 2]| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1]));
+    for (di, v) in vehicles.iter().enumerate() {
+        let (_, twin_info) = candidate_table(v, &steps, opt.ratios, opt.torques, true);
+        let guess = hevx::control::pmp::pmp_lambda_guess(v, v.battery.soc_initial) as f32;
+        let q = v.battery.capacity_c as f32;
+        let u = hevx::model::battery::battery_ocv(&v.battery, v.battery.soc_initial) as f32;
+        for k in 0..steps.len() {
+            rows += 1;
+            let at = (di * steps.len() + k) * per_step;
+            let gi = info[di * steps.len() + k];
+            let (m, n) = (gi[1] as usize, gi[2] as usize);
+            if gi[2] == twin_info[k][2] {
+                same_len += 1;
+            }
+            let mut all: Vec<[f32; 2]> = raw[at..at + n_slots]
+                .iter()
+                .copied()
+                .filter(|e| e[0] >= 0.0)
+                .collect();
+            let mut packed = table[at..at + m].to_vec();
+            let cap = hevx::layout::FRONT_CAPACITY as usize;
+            let mut want = vec![[0.0f32; 2]; cap];
+            let (w1, w2) = hevx::cpu::candidate_table::candidate_front(&packed, &mut want);
+            let near = gi[3] as usize;
+            let room = &table[at + n_slots..at + n_slots + cap];
+            let front = &room[..n];
+            assert_eq!((n, near), (w1, w2), "design {di} step {k}");
+            assert_eq!(front, &want[..w1], "design {di} step {k}");
+            assert_eq!(
+                &room[cap - near..],
+                &want[cap - w2..],
+                "design {di} step {k}"
+            );
+            all.sort_by(key);
+            packed.sort_by(key);
+            assert_eq!(packed, all, "design {di} step {k}");
+            if n == 0 {
+                continue;
+            }
+            built += 1;
+            // H with dSOC/dt = −P/(U·Q), falling with P as the front needs.
+            for lambda in [guess, 0.5 * guess, 0.0] {
+                let h = |e: &[f32; 2]| e[0] - lambda * e[1] / (u * q);
+                let least = |xs: &[[f32; 2]]| xs.iter().map(h).fold(f32::INFINITY, f32::min);
+                assert_eq!(least(front), least(&all), "design {di} step {k} λ {lambda}");
+            }
+        }
+    }
+    assert!(
+        built * 100 >= rows * 95,
+        "fronts built at {built} of {rows} steps"
+    );
+    // Candidates a few f32 ulps apart in power may fall either side of the staircase.
+    assert!(
+        same_len * 10 >= rows * 9,
+        "{same_len} of {rows} fronts of the same length"
     );
 }
 
@@ -118,23 +216,37 @@ fn pmp_sweep_kernel_matches_its_twin() {
     let vehicles: Vec<Vehicle> = designs.iter().map(Vehicle::new).collect();
     let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
     let gs: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
-    let mut table = Vec::new();
+    let (mut table, mut info) = (Vec::new(), Vec::new());
     for v in &vehicles {
-        table.extend(candidate_table(v, &steps, opt.ratios, opt.torques).0);
+        let (t, i) = candidate_table(v, &steps, opt.ratios, opt.torques, true);
+        table.extend(t);
+        info.extend(i);
     }
     let mut probes = Vec::new();
     for (i, v) in vehicles.iter().enumerate() {
         let l = hevx::control::pmp::pmp_lambda_guess(v, 0.7) as f32;
-        for f in [0.85f32, 0.9, 0.95, 1.0] {
+        // Plain probes, and tie-phase ones breaking ties either way in bands that search the
+        // staircase with the candidates near it, or every candidate.
+        for (f, tie_soc, band) in [
+            (0.85f32, 0.7, 1e-9),
+            (0.9, 0.7, 1e-9),
+            (0.95, 0.7, 1e-9),
+            (1.0, 0.7, 1e-9),
+            (0.95, 0.65, 1e-7),
+            (0.95, 0.75, 1e-7),
+            (0.95, 0.65, 2e-6),
+        ] {
             probes.push(hevx::layout::ProbeGpu {
                 design: i as u32,
                 lambda0: l * f,
-                tie_soc: 0.7,
-                tie_band_kg_s: 1e-9,
+                tie_soc,
+                tie_band_kg_s: band,
             });
         }
     }
-    let got = g.march_table(&gd, &gs, &table, &probes, &opt).unwrap();
+    let got = g
+        .march_table(&gd, &gs, &table, &info, &probes, &opt)
+        .unwrap();
     let params = SweepParamsGpu {
         n_steps: steps.len() as u32,
         n_ratios: opt.ratios,
@@ -142,14 +254,14 @@ fn pmp_sweep_kernel_matches_its_twin() {
         n_slots,
         n_designs: gd.len() as u32,
         n_probes: probes.len() as u32,
-        row_stride: 0,
-        step_begin: 0,
+        loop_budget: hevx::layout::march_loop_budget(8),
         gamma_high_kg_s: opt.gamma_high_kg_s as f32,
         gamma_low_kg_s: opt.gamma_low_kg_s as f32,
         step_end: steps.len() as u32,
-        _pad0: 0,
+        front_capacity: hevx::layout::FRONT_CAPACITY,
+        ..bytemuck::Zeroable::zeroed()
     };
-    let want = hevx::cpu::pmp_sweep::pmp_sweep(&params, &gd, &gs, &table, &probes);
+    let want = hevx::cpu::pmp_sweep::pmp_sweep(&params, &gd, &gs, &table, &info, &probes);
     for (i, (a, b)) in got.iter().zip(&want).enumerate() {
         assert_eq!(a.stuck_step, b.stuck_step, "probe {i}: {a:?} vs {b:?}");
         assert!(

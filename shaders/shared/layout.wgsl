@@ -82,11 +82,15 @@ struct SweepParamsGpu {
     n_designs: u32,
     n_probes: u32,
     row_stride: u32,
-    step_begin: u32,
+    loop_budget: u32,
     gamma_high_kg_s: f32,
     gamma_low_kg_s: f32,
     step_end: u32,
-    _pad0: u32,
+    design_begin: u32,
+    build_front: u32,
+    front_capacity: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // Mirrors `ProbeGpu` in src/layout.rs.
@@ -104,10 +108,14 @@ struct ProbeStateGpu {
     fuel_kg: f32,
     battery_j: f32,
     stuck_step: i32,
-    _pad0: u32,
+    next_step: u32,
     _pad1: u32,
     _pad2: u32,
 }
 
 const PI: f32 = 3.14159265358979;
 const INF: f32 = 3.0e38;
+// Tie band, kg/s, a candidate front is built for: it keeps every candidate within this much
+// fuel of the staircase, so ties in any band up to it are broken as over every candidate.
+// Mirrors FRONT_TIE_BAND_KG_S in src/layout.rs.
+const FRONT_TIE_BAND_KG_S: f32 = 1.1e-6;

@@ -398,4 +398,71 @@ impl Shooter {
     pub fn iterations(&self) -> u32 {
         self.iterations
     }
+
+    /// What the shooting would do next were the pending probe to end with SOC above (`above`)
+    /// or below the target by more than the tolerance: the shooting so fed, and the probe it
+    /// would ask for. None when there is no pending probe or it would end. The GPU sweep
+    /// marches such probes on lanes that would otherwise idle; where the sign alone decides
+    /// the next probe (growing the bracket, bisecting the tie SOC) the guess is right, and a
+    /// probe is only ever used if the shooting asks for exactly it.
+    pub fn speculate(&self, above: bool) -> Option<(Shooter, Probe)> {
+        self.pending?;
+        let mut s = self.clone();
+        let off = 4.0 * self.tol.max(1e-12);
+        s.feed(March {
+            soc_final: if above {
+                self.target + off
+            } else {
+                self.target - off
+            },
+            fuel_kg: 0.0,
+            evaluations: 0,
+            stuck_at: None,
+        });
+        let p = s.next_probe()?;
+        Some((s, p))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A monotone f(λ0) with a jump across the band at λ0 = −0.5 (the tie phase is reached):
+    /// speculating on the sign of each probe predicts the next probe whenever the phase's next
+    /// step depends on the sign alone, and the shooting ends the same either way.
+    #[test]
+    fn speculation_predicts_sign_driven_probes() {
+        let f = |p: &Probe| {
+            let base = if p.lambda0 < -0.5 { 0.01 } else { -0.01 };
+            // In the tie phase the tie SOC apportions the jump (elsewhere it is the target).
+            0.7 + base + 0.2 * (p.tie.soc - 0.7)
+        };
+        let mut sh = Shooter::new(-1.0, 0.7, 1e-4, 150, 1e-9);
+        let (mut tie_steps, mut predicted, mut probes) = (0, 0, 0);
+        while let Some(p) = sh.next_probe() {
+            probes += 1;
+            let soc = f(&p);
+            let guess = sh.speculate(soc > 0.7).map(|(_, q)| q);
+            sh.feed(March {
+                soc_final: soc,
+                fuel_kg: 1.0,
+                evaluations: 1,
+                stuck_at: None,
+            });
+            if let Some(next) = sh.clone().next_probe() {
+                // Within the tie phase the next probe follows from the sign alone.
+                if p.lambda0 == next.lambda0 {
+                    tie_steps += 1;
+                    if guess == Some(next) {
+                        predicted += 1;
+                    }
+                }
+            }
+        }
+        let shot = sh.shot().unwrap();
+        assert!(shot.converged, "{shot:?}");
+        assert!(tie_steps >= 3, "{tie_steps} tie steps of {probes} probes");
+        assert_eq!(predicted, tie_steps);
+    }
 }

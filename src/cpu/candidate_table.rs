@@ -1,32 +1,56 @@
-//! CPU twin of `shaders/candidate_table.wgsl`: the candidate slots of every (design, step) of a
-//! batch, written as the kernel writes them — (fuel rate kg/s, battery power W) per slot, fuel
-//! −1 where the slot is not admissible, and the least unmet wheel torque per step. It evaluates
-//! the slots with the f64 reference model (`vehicle_step_within`), so it is also the yardstick
-//! the kernel's f32 port of the model is compared against.
+//! CPU twin of `shaders/candidate_table.wgsl`: the candidates of every (design, step), written
+//! as the kernel writes them into a step's region of `n_slots + FRONT_CAPACITY` entries —
+//! (fuel rate kg/s, battery power W) per admissible candidate — with (least unmet wheel torque,
+//! admissible candidates, front candidates, 0) per step. Without `build_front` every candidate
+//! keeps its slot (fuel −1 where it is not admissible); with it the admissible candidates are
+//! packed in the kernel's loop order and the step's candidate front follows at entry `n_slots`
+//! (see [`candidate_front`]). It evaluates the candidates with the f64 reference model
+//! (`vehicle_step_at`), so it is also the yardstick the kernel's f32 port of the model is
+//! compared against.
 
 use crate::cycle::Step;
+use crate::layout::{candidate_slots, step_entries, FRONT_CAPACITY, FRONT_TIE_BAND_KG_S};
 use crate::model::cvt::cvt_ratio_grid;
 use crate::model::engine::engine_max_torque;
 use crate::model::vehicle::{
-    vehicle_crank_request, vehicle_demand, vehicle_step_within, Decision, Demand, Vehicle,
+    vehicle_crank_request, vehicle_demand, vehicle_step_at, vehicle_step_within, Decision, Demand,
+    Outcome, Vehicle,
 };
 
-/// The decision of slot `slot`, or None when the slot is not used in this step (the same rule
-/// as `slot_decision` in the kernel and as `control::candidates::step_candidates`).
-pub fn slot_decision(
+/// Most runs of rising power a step's candidates may fall into for a front to be built
+/// (mirrors `MAX_RUNS` in `shaders/candidate_table.wgsl`).
+pub const MAX_RUNS: usize = 64;
+/// Most loop iterations of building a front in the kernel (candidates × (3 + runs); mirrors
+/// `MAX_MERGE_LOOPS` in `shaders/candidate_table.wgsl`).
+pub const MAX_MERGE_LOOPS: usize = 40_000;
+
+/// The feasible outcome of every candidate of one step with its slot, in the kernel's loop
+/// order: ratio by ratio, the engine torques from the highest down with the engine-alone torque
+/// where its battery power falls among theirs, then engine off.
+pub fn candidate_table_fill(
     v: &Vehicle,
     d: &Demand,
     key_off: bool,
-    slot: u32,
     n_ratios: u32,
     n_torques: u32,
-) -> Option<Decision> {
-    let off = crate::control::candidates::key_off_decision(v);
+) -> Vec<(usize, Outcome)> {
+    let mut out = Vec::new();
+    let pmax = v.battery.power_max_w;
+    let limits = (-pmax, pmax);
+    let mut put = |slot: usize, o: Outcome| {
+        if o.feasible {
+            out.push((slot, o));
+        }
+    };
     if key_off {
-        return (slot == 0).then_some(off);
+        let dec = crate::control::candidates::key_off_decision(v);
+        put(0, vehicle_step_within(v, d, 1.0, &dec, limits));
+        return out;
     }
     let standstill = d.standstill();
     let n_r = if standstill { 1 } else { n_ratios };
+    let stride = (n_torques + 1) as usize;
+    let last = f64::from(n_torques.max(2) - 1);
     let on = |ratio: f64, t: f64| Decision {
         ratio,
         engine_on: true,
@@ -34,92 +58,314 @@ pub fn slot_decision(
         isa_charge: true,
         isa_discharge: true,
     };
-    if slot < n_ratios {
-        let r = cvt_ratio_grid(v.cvt.ratio_min, v.cvt.ratio_max, n_r, slot);
-        let dec = Decision {
-            ratio: r,
-            engine_on: false,
-            engine_torque: 0.0,
-            isa_charge: true,
-            isa_discharge: true,
-        };
-        return (slot < n_r && v.isa.present()).then_some(dec);
+    for i in 0..n_r {
+        let r = cvt_ratio_grid(v.cvt.ratio_min, v.cvt.ratio_max, n_r, i);
+        // The crankshaft request of this ratio, once for all its engine torques.
+        let cr = vehicle_crank_request(v, d, r, true);
+        let at = n_ratios as usize + i as usize * stride;
+        let w = cr.omega_crank;
+        if standstill {
+            put(at, vehicle_step_at(v, d, &cr, 1.0, &on(r, 0.0), limits));
+        } else if w <= v.engine.omega_max * (1.0 + 1e-9) {
+            let tmax = engine_max_torque(&v.engine, w);
+            // The engine-alone torque goes in where the power passes its own, keeping the run
+            // (among the candidates that leave nothing unmet, as the kernel's first pass).
+            let alone = cr.torque_crank.clamp(0.0, tmax);
+            let mut pending = alone > 0.0 && alone < tmax;
+            let c_alone = vehicle_step_at(v, d, &cr, 1.0, &on(r, alone), limits);
+            for j in (0..n_torques as usize).rev() {
+                let t = tmax * j as f64 / last;
+                let c = vehicle_step_at(v, d, &cr, 1.0, &on(r, t), limits);
+                if pending
+                    && c.feasible
+                    && c.torque_unmet <= 1e-6
+                    && c.power_battery > c_alone.power_battery
+                {
+                    put(at + n_torques as usize, c_alone);
+                    pending = false;
+                }
+                put(at + j, c);
+            }
+            if pending {
+                put(at + n_torques as usize, c_alone);
+            }
+        }
+        if v.isa.present() {
+            let off = Decision {
+                ratio: r,
+                engine_on: false,
+                engine_torque: 0.0,
+                isa_charge: true,
+                isa_discharge: true,
+            };
+            put(i as usize, vehicle_step_within(v, d, 1.0, &off, limits));
+        }
     }
-    let q = slot - n_ratios;
-    let (i, j) = (q / (n_torques + 1), q % (n_torques + 1));
-    if i >= n_r {
-        return None;
-    }
-    let r = cvt_ratio_grid(v.cvt.ratio_min, v.cvt.ratio_max, n_r, i);
-    if standstill {
-        return (j == 0).then_some(on(r, 0.0));
-    }
-    let cr = vehicle_crank_request(v, d, r, true);
-    let w = cr.omega_crank;
-    if w > v.engine.omega_max * (1.0 + 1e-9) {
-        return None;
-    }
-    let tmax = engine_max_torque(&v.engine, w);
-    if j < n_torques {
-        return Some(on(r, tmax * f64::from(j) / f64::from(n_torques.max(2) - 1)));
-    }
-    let alone = cr.torque_crank.clamp(0.0, tmax);
-    (alone > 0.0 && alone < tmax).then_some(on(r, alone))
+    out
 }
 
-/// The slots of one step into `out` (length n_slots); returns the least unmet torque, N·m.
+/// Front order: battery power, then fuel.
+pub fn candidate_front_less(a: [f32; 2], b: [f32; 2]) -> bool {
+    a[1] < b[1] || (a[1] == b[1] && a[0] < b[0])
+}
+
+/// Adds the least-fuel candidate `g` of one power to the front, judged against `f_min`, the
+/// least fuel of all candidates of less power: to the staircase (`front[..*strict]`), to the
+/// candidates within the band (from the end of `front` down), or not at all. False when the
+/// front is full.
+fn candidate_front_put(
+    front: &mut [[f32; 2]],
+    strict: &mut usize,
+    near: &mut usize,
+    g: [f32; 2],
+    f_min: f32,
+) -> bool {
+    let is_near = g[0] >= f_min;
+    if is_near && g[0] >= f_min + FRONT_TIE_BAND_KG_S {
+        return true;
+    }
+    if *strict + *near == front.len() {
+        return false;
+    }
+    if is_near {
+        *near += 1;
+        let at = front.len() - *near;
+        front[at] = g;
+    } else {
+        front[*strict] = g;
+        *strict += 1;
+    }
+    true
+}
+
+/// The front of the packed candidates `packed` into `front` (its room: `front.len()`
+/// entries); returns (staircase, within the band), (0, 0) where it is not built (more than the
+/// room, more than [`MAX_RUNS`] runs or more than [`MAX_MERGE_LOOPS`] loop iterations in the
+/// kernel). The staircase, in `front[..staircase]` by rising power: the candidates no other
+/// beats on both fuel and battery power, each with less fuel than every candidate of less
+/// power (of equal power, the least fuel). Since dSOC/dt falls as the power rises, only they
+/// can minimise H = fuel + λ·dSOC/dt for λ ≤ 0 at any SOC. Within the band, from the end of
+/// `front` down: the candidates within [`FRONT_TIE_BAND_KG_S`] of fuel of the staircase; with
+/// it, all that can tie with the least H within that band. The packed candidates fall into
+/// runs of rising (or equal) power, which are merged a power at a time; once the staircase
+/// reaches no fuel only candidates of more power and less fuel than the band can follow, and
+/// one pass adds them.
+pub fn candidate_front(packed: &[[f32; 2]], front: &mut [[f32; 2]]) -> (usize, usize) {
+    let m = packed.len();
+    let (mut stop, mut pos, mut head) = (Vec::new(), Vec::new(), Vec::new());
+    for s in 0..m {
+        if s == 0 || packed[s][1] < packed[s - 1][1] {
+            if pos.len() == MAX_RUNS {
+                return (0, 0);
+            }
+            if s > 0 {
+                stop.push(s);
+            }
+            pos.push(s);
+            head.push(packed[s]);
+        }
+    }
+    let n_runs = pos.len();
+    if n_runs == 0 || 3 * m + m * n_runs > MAX_MERGE_LOOPS {
+        return (0, 0);
+    }
+    stop.push(m);
+    let inf = [f32::INFINITY, f32::INFINITY];
+    let (mut strict, mut near, mut ok) = (0, 0, true);
+    let mut f_min = f32::INFINITY;
+    let mut g = inf;
+    for o in 0..=m {
+        let mut best = 0;
+        let mut key = inf;
+        if o < m {
+            key = head[0];
+            for (r, &h) in head.iter().enumerate().skip(1) {
+                if candidate_front_less(h, key) {
+                    key = h;
+                    best = r;
+                }
+            }
+        }
+        if g[0] < f32::INFINITY && (o == m || key[1] != g[1]) {
+            ok &= candidate_front_put(front, &mut strict, &mut near, g, f_min);
+            f_min = f_min.min(g[0]);
+            if f_min <= 0.0 {
+                for e in packed {
+                    if e[0] < FRONT_TIE_BAND_KG_S && e[1] > g[1] {
+                        ok &= candidate_front_put(front, &mut strict, &mut near, *e, 0.0);
+                    }
+                }
+                break;
+            }
+            g = inf;
+        }
+        if o == m {
+            break;
+        }
+        if key[0] < g[0] {
+            g = key;
+        }
+        pos[best] += 1;
+        head[best] = if pos[best] < stop[best] {
+            packed[pos[best]]
+        } else {
+            inf
+        };
+    }
+    if ok {
+        (strict, near)
+    } else {
+        (0, 0)
+    }
+}
+
+/// One step into `out` (its region: `n_slots + FRONT_CAPACITY` entries); returns
+/// (least unmet torque N·m, admissible candidates, the front's staircase, the front's
+/// candidates within the band).
 pub fn candidate_table_step(
     v: &Vehicle,
     s: &Step,
     n_ratios: u32,
     n_torques: u32,
+    build_front: bool,
     out: &mut [[f32; 2]],
-) -> f32 {
+) -> [f32; 4] {
+    let n_slots = candidate_slots(n_ratios, n_torques) as usize;
     let d = vehicle_demand(v, s);
-    let pmax = v.battery.power_max_w;
-    let eval = |slot: u32| {
-        slot_decision(v, &d, s.key_off, slot, n_ratios, n_torques).and_then(|dec| {
-            let o = vehicle_step_within(v, &d, 1.0, &dec, (-pmax, pmax));
-            o.feasible.then_some(o)
-        })
-    };
-    let mut best_unmet = f64::INFINITY;
-    let mut costs = Vec::with_capacity(out.len());
-    for slot in 0..out.len() as u32 {
-        let o = eval(slot);
-        if let Some(o) = &o {
-            best_unmet = best_unmet.min(o.torque_unmet);
+    let costs = candidate_table_fill(v, &d, s.key_off, n_ratios, n_torques);
+    let best_unmet = costs
+        .iter()
+        .map(|(_, o)| o.torque_unmet)
+        .fold(f64::INFINITY, f64::min);
+    out.fill([-1.0, 0.0]);
+    let mut count = 0;
+    for (slot, o) in &costs {
+        if o.torque_unmet <= best_unmet.max(0.0) + 1e-6 {
+            let at = if build_front { count } else { *slot };
+            out[at] = [o.fuel_rate as f32, o.power_battery as f32];
+            count += 1;
         }
-        costs.push(o);
     }
-    for (cell, o) in out.iter_mut().zip(&costs) {
-        *cell = match o {
-            Some(o) if o.torque_unmet <= best_unmet.max(0.0) + 1e-6 => {
-                [o.fuel_rate as f32, o.power_battery as f32]
-            }
-            _ => [-1.0, 0.0],
-        };
-    }
-    if best_unmet.is_finite() {
+    let (strict, near) = if build_front {
+        let (packed, rest) = out.split_at_mut(n_slots);
+        candidate_front(&packed[..count], &mut rest[..FRONT_CAPACITY as usize])
+    } else {
+        (0, 0)
+    };
+    let unmet = if best_unmet.is_finite() {
         best_unmet as f32
     } else {
         d.torque_wheel.max(0.0) as f32
-    }
+    };
+    [unmet, count as f32, strict as f32, near as f32]
 }
 
-/// The whole table of one design on a cycle's steps: (table, unmet per step).
+/// The whole table of one design on a cycle's steps: (table, step info).
 pub fn candidate_table(
     v: &Vehicle,
     steps: &[Step],
     n_ratios: u32,
     n_torques: u32,
-) -> (Vec<[f32; 2]>, Vec<f32>) {
-    let n_slots = crate::layout::candidate_slots(n_ratios, n_torques) as usize;
-    let mut table = vec![[-1.0f32, 0.0]; steps.len() * n_slots];
-    let unmet = steps
+    build_front: bool,
+) -> (Vec<[f32; 2]>, Vec<[f32; 4]>) {
+    let per_step = step_entries(candidate_slots(n_ratios, n_torques)) as usize;
+    let mut table = vec![[-1.0f32, 0.0]; steps.len() * per_step];
+    let info = steps
         .iter()
-        .zip(table.chunks_mut(n_slots))
-        .map(|(s, row)| candidate_table_step(v, s, n_ratios, n_torques, row))
+        .zip(table.chunks_mut(per_step))
+        .map(|(s, row)| candidate_table_step(v, s, n_ratios, n_torques, build_front, row))
         .collect();
-    (table, unmet)
+    (table, info)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The front keeps what the tie rule may pick: for co-states λ ≤ 0 and tie bands up to
+    /// FRONT_TIE_BAND_KG_S, the least H over the front is the least over every candidate, and
+    /// ties broken toward a higher or a lower SOC (least or most power within the band) pick
+    /// a candidate of the same power, and of fuel within the band. It also holds the strict
+    /// staircase, starts with the least power and is not built past its capacity.
+    #[test]
+    fn front_keeps_what_the_tie_rule_may_pick() {
+        let mut rng = crate::evaluate::SplitMix64(7);
+        let band_max = FRONT_TIE_BAND_KG_S;
+        for trial in 0..400 {
+            let n = 1 + trial % 90;
+            // Fuel in steps of 2e-7 kg/s (so that candidates fall within the band of each
+            // other), power in runs of rising or equal watts.
+            let mut packed: Vec<[f32; 2]> = Vec::new();
+            let mut p = 0.0f32;
+            for _ in 0..n {
+                if rng.next_f64() < 0.2 {
+                    p = (rng.next_f64() * 8.0).floor() as f32 - 4.0;
+                } else {
+                    p += (rng.next_f64() * 2.0).floor() as f32;
+                }
+                let f = if rng.next_f64() < 0.1 {
+                    0.0
+                } else {
+                    (rng.next_f64() * 40.0).floor() as f32 * 2e-7
+                };
+                packed.push([f, p]);
+            }
+            let mut room = vec![[0.0f32; 2]; 256];
+            let (n1, n2) = candidate_front(&packed, &mut room);
+            assert!(n1 > 0, "trial {trial}");
+            let staircase = room[..n1].to_vec();
+            let mut all_front = staircase.clone();
+            all_front.extend_from_slice(&room[256 - n2..]);
+            let front = &all_front[..];
+            let least_power = packed
+                .iter()
+                .copied()
+                .min_by(|a, b| a[1].total_cmp(&b[1]).then(a[0].total_cmp(&b[0])))
+                .unwrap();
+            assert_eq!(front[0], least_power, "trial {trial}");
+            for e in &packed {
+                let strict = !packed
+                    .iter()
+                    .any(|o| o[0] <= e[0] && o[1] <= e[1] && (o[0] < e[0] || o[1] < e[1]));
+                if strict {
+                    assert!(
+                        staircase.contains(e),
+                        "trial {trial}: {e:?} of the staircase missing"
+                    );
+                }
+            }
+            // H = fuel − λ·P (dSOC/dt = −P), λ ≤ 0.
+            for _ in 0..8 {
+                let lambda = -(rng.next_f64() as f32) * 2e-7;
+                let band = (rng.next_f64() as f32) * 0.95 * band_max;
+                let h = |e: &[f32; 2]| e[0] - lambda * e[1];
+                let least = |xs: &[[f32; 2]]| xs.iter().map(h).fold(f32::INFINITY, f32::min);
+                let (hf, ha) = (least(&staircase), least(&packed));
+                assert_eq!(hf, ha, "trial {trial} λ {lambda}");
+                for up in [true, false] {
+                    let pick = |xs: &[[f32; 2]]| {
+                        let tied = xs.iter().filter(|e| h(e) <= ha + band);
+                        if up {
+                            tied.min_by(|a, b| a[1].total_cmp(&b[1])).copied()
+                        } else {
+                            tied.max_by(|a, b| a[1].total_cmp(&b[1])).copied()
+                        }
+                        .unwrap()
+                    };
+                    // Toward a higher SOC the staircase alone is enough.
+                    let a = if up { pick(&staircase) } else { pick(front) };
+                    let b = pick(&packed);
+                    assert_eq!(a[1], b[1], "trial {trial} λ {lambda} band {band} up {up}");
+                    assert!((a[0] - b[0]).abs() <= band * 1.0001, "trial {trial}");
+                }
+            }
+            // The staircase is in rising power; too small a room: not built.
+            assert!(
+                staircase.windows(2).all(|w| w[0][1] < w[1][1]),
+                "trial {trial}"
+            );
+            let mut short = vec![[0.0f32; 2]; n1 + n2 - 1];
+            assert_eq!(candidate_front(&packed, &mut short), (0, 0));
+        }
+    }
 }

@@ -1,5 +1,6 @@
 //! CPU twin of `shaders/pmp_sweep.wgsl`, in f32 with the kernel's loop and helper names: one
-//! march per probe over the design's candidate table. (The reference, in f64, is
+//! march per probe over the candidate front of each step of the design's table (`step_info`
+//! entry 2 candidates, as `candidate_table` leaves them). (The reference, in f64, is
 //! `control::pmp::pmp_march`; this twin shows what the kernel computes, bit for bit in intent.)
 
 use crate::layout::{DesignGpu, ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu};
@@ -49,87 +50,260 @@ fn pmp_costate_rate(params: &SweepParamsGpu, d: &DesignGpu, soc: f32, lambda: f3
     rate
 }
 
-/// One invocation of the kernel: steps [step_begin, step_end) from `state`.
+/// Loop iterations of one step over `n` entries in the kernel: pass 1, and pass 2 when
+/// `ties`, four entries an iteration.
+pub fn pmp_step_loops(n: u32, ties: bool) -> u32 {
+    let quads = n.div_ceil(4);
+    if ties {
+        1 + 2 * quads
+    } else {
+        1 + quads
+    }
+}
+
+/// What pass 1 keeps: the least and second-least H within the window and over all, and the
+/// entries of the least.
+#[derive(Debug, Clone, Copy)]
+struct PmpLeast {
+    h_win: f32,
+    h_any: f32,
+    arg_win: usize,
+    arg_any: usize,
+    h2_win: f32,
+    h2_any: f32,
+}
+
+/// Pass 1 over entry `s` (fuel, power) = `e`.
+#[allow(clippy::too_many_arguments)]
+fn pmp_least_fold(
+    a: PmpLeast,
+    d: &DesignGpu,
+    e: [f32; 2],
+    s: usize,
+    u: f32,
+    r: f32,
+    soc: f32,
+    lambda: f32,
+    dt: f32,
+) -> PmpLeast {
+    let mut o = a;
+    if let Some(rate) = pmp_soc_rate(u, r, d.bat_capacity_c, e[1]) {
+        let h = e[0] + lambda * rate;
+        if h < o.h_any {
+            o.h2_any = o.h_any;
+            o.h_any = h;
+            o.arg_any = s;
+        } else if h < o.h2_any {
+            o.h2_any = h;
+        }
+        if !pmp_leaves_window(d, soc, rate, dt) {
+            if h < o.h_win {
+                o.h2_win = o.h_win;
+                o.h_win = h;
+                o.arg_win = s;
+            } else if h < o.h2_win {
+                o.h2_win = h;
+            }
+        }
+    }
+    o
+}
+
+/// What pass 2 needs of the step: the state, whether the window holds, the top of the tie band
+/// kg/s, and whether ties break toward a higher SOC.
+struct PmpWindow {
+    soc: f32,
+    lambda: f32,
+    dt: f32,
+    use_window: bool,
+    band: f32,
+    up: bool,
+}
+
+/// What pass 2 keeps: the tied entry moving SOC furthest toward the tie SOC, and its rate.
+#[derive(Debug, Clone, Copy)]
+struct PmpTie {
+    best: usize,
+    rate: f32,
+    found: bool,
+}
+
+/// Pass 2 over entry `s` (fuel, power) = `e`.
+fn pmp_tie_fold(
+    t: PmpTie,
+    d: &DesignGpu,
+    e: [f32; 2],
+    s: usize,
+    u: f32,
+    r: f32,
+    w: &PmpWindow,
+) -> PmpTie {
+    let Some(rate) = pmp_soc_rate(u, r, d.bat_capacity_c, e[1]) else {
+        return t;
+    };
+    let ok = !(w.use_window && pmp_leaves_window(d, w.soc, rate, w.dt));
+    if ok
+        && e[0] + w.lambda * rate <= w.band
+        && (!t.found || (w.up && rate > t.rate) || (!w.up && rate < t.rate))
+    {
+        return PmpTie {
+            best: s,
+            rate,
+            found: true,
+        };
+    }
+    t
+}
+
+/// Tie band, kg/s, above which ties toward a lower SOC search every admissible candidate: the
+/// front holds what may tie within [`crate::layout::FRONT_TIE_BAND_KG_S`] (less the f32 floor
+/// of the band). Mirrors `PMP_FRONT_TIE_BAND` in `shaders/pmp_sweep.wgsl`.
+pub const PMP_FRONT_TIE_BAND: f32 = 1.05e-6;
+/// Tie band, kg/s, up to which ties toward a lower SOC search the staircase alone (mirrors
+/// `PMP_STRICT_TIE_BAND` in `shaders/pmp_sweep.wgsl`).
+pub const PMP_STRICT_TIE_BAND: f32 = 1e-8;
+
+/// Which candidates a step searches (the kernel's comment says why): 0 every admissible one,
+/// 1 the front's staircase, 2 the staircase and the candidates within the band.
+#[allow(clippy::too_many_arguments)]
+fn pmp_front_use(
+    d: &DesignGpu,
+    soc: f32,
+    lambda: f32,
+    u: f32,
+    r: f32,
+    dt: f32,
+    lo: [f32; 2],
+    probe: &ProbeGpu,
+) -> u32 {
+    let down = soc > probe.tie_soc;
+    if lambda > 0.0 || (down && probe.tie_band_kg_s > PMP_FRONT_TIE_BAND) {
+        return 0;
+    }
+    match pmp_soc_rate(u, r, d.bat_capacity_c, lo[1]) {
+        Some(rate) if !pmp_leaves_window(d, soc, rate, dt) => {}
+        _ => return 0,
+    }
+    if down && probe.tie_band_kg_s > PMP_STRICT_TIE_BAND {
+        2
+    } else {
+        1
+    }
+}
+
+/// Where entry `s` of a step's search lies: the first `n1` from `at`, the rest `gap` further.
+fn pmp_entry(at: usize, s: usize, n1: usize, gap: usize) -> usize {
+    if s < n1 {
+        at + s
+    } else {
+        at + s + gap
+    }
+}
+
+/// One invocation of the kernel: from `state.next_step` toward `step_end`, stopping before a
+/// step that would take its loops past `loop_budget`.
 pub fn pmp_sweep_probe(
     params: &SweepParamsGpu,
     designs: &[DesignGpu],
     steps: &[StepGpu],
     table: &[[f32; 2]],
+    step_info: &[[f32; 4]],
     probe: &ProbeGpu,
     state: &ProbeStateGpu,
 ) -> ProbeStateGpu {
     let d = &designs[probe.design as usize];
-    let (n_steps, n_slots) = (params.n_steps as usize, params.n_slots as usize);
+    let n_steps = params.n_steps as usize;
+    let n_slots = params.n_slots as usize;
+    let per_step = n_slots + params.front_capacity as usize;
     let mut soc = state.soc;
     let mut lambda = state.lambda;
     let mut fuel = state.fuel_kg;
     let mut energy = state.battery_j;
     let mut stuck = state.stuck_step;
-    let (k0, k1) = (params.step_begin as usize, params.step_end as usize);
-    for (k, st) in steps.iter().enumerate().take(k1).skip(k0) {
-        if stuck >= 0 {
-            break;
-        }
-        let dt = st.dt_s;
-        let row = &table[(probe.design as usize * n_steps + k) * n_slots..][..n_slots];
+    let mut k = state.next_step as usize;
+    let mut used = 0u32;
+    while k < params.step_end as usize && stuck < 0 {
+        let dt = steps[k].dt_s;
+        let row_index = probe.design as usize * n_steps + k;
+        let info = step_info[row_index];
         let u = battery_ocv(d, soc);
         let r = battery_resistance(d, soc);
-        let leaves = |rate: f32| pmp_leaves_window(d, soc, rate, dt);
-        // Pass 1: least H within the window (and its argmin), and over all as the fallback.
-        let (mut h_win, mut h_any) = (f32::INFINITY, f32::INFINITY);
-        let (mut arg_win, mut arg_any) = (0usize, 0usize);
-        for (s, e) in row.iter().enumerate() {
-            let Some(rate) = pmp_soc_rate(u, r, d.bat_capacity_c, e[1]).filter(|_| e[0] >= 0.0)
-            else {
-                continue;
-            };
-            let h = e[0] + lambda * rate;
-            if h < h_any {
-                h_any = h;
-                arg_any = s;
-            }
-            if h < h_win && !leaves(rate) {
-                h_win = h;
-                arg_win = s;
+        // Every admissible candidate, the front's staircase, or the staircase and the
+        // candidates within the band (which lie `gap` entries on, at the end of its room).
+        let mut at = row_index * per_step;
+        let mut n = info[1] as usize;
+        let mut n1 = n;
+        let mut gap = 0;
+        let n_strict = info[2] as usize;
+        if n_strict > 0 {
+            let use_front = pmp_front_use(d, soc, lambda, u, r, dt, table[at + n_slots], probe);
+            if use_front > 0 {
+                at += n_slots;
+                n = n_strict;
+                n1 = n;
+                if use_front == 2 {
+                    n = n_strict + info[3] as usize;
+                    gap = params.front_capacity as usize - n;
+                }
             }
         }
-        let use_window = h_win < f32::INFINITY;
-        let (h_min, arg) = if use_window {
-            (h_win, arg_win)
+        if used + pmp_step_loops(n as u32, true) > params.loop_budget {
+            break;
+        }
+        let row: Vec<[f32; 2]> = (0..n).map(|s| table[pmp_entry(at, s, n1, gap)]).collect();
+        // Pass 1: least H within the window (and its argmin), and over all as the fallback.
+        let mut a = PmpLeast {
+            h_win: f32::INFINITY,
+            h_any: f32::INFINITY,
+            arg_win: 0,
+            arg_any: 0,
+            h2_win: f32::INFINITY,
+            h2_any: f32::INFINITY,
+        };
+        for (s, e) in row.iter().enumerate() {
+            a = pmp_least_fold(a, d, *e, s, u, r, soc, lambda, dt);
+        }
+        let use_window = a.h_win < f32::INFINITY;
+        let (h_min, h2, mut best) = if use_window {
+            (a.h_win, a.h2_win, a.arg_win)
         } else {
-            (h_any, arg_any)
+            (a.h_any, a.h2_any, a.arg_any)
         };
         if h_min == f32::INFINITY {
             stuck = k as i32;
-            continue;
+            break;
         }
-        // Pass 2: among candidates within the tie band, the one moving SOC toward tie_soc. The
-        // band is at least a few f32 ulps of H; the argmin of pass 1 stands in otherwise.
-        let band = h_min + probe.tie_band_kg_s.max(4e-7 * h_min.abs());
-        let up = soc < probe.tie_soc;
-        let mut best: Option<(usize, f32)> = None;
-        for (s, e) in row.iter().enumerate() {
-            let Some(rate) = pmp_soc_rate(u, r, d.bat_capacity_c, e[1]).filter(|_| e[0] >= 0.0)
-            else {
-                continue;
+        // Pass 2, only when another candidate lies within the tie band: among the tied, the
+        // one moving SOC toward tie_soc. The band is at least a few f32 ulps of H; the argmin
+        // of pass 1 stands in otherwise.
+        let w = PmpWindow {
+            soc,
+            lambda,
+            dt,
+            use_window,
+            band: h_min + probe.tie_band_kg_s.max(4e-7 * h_min.abs()),
+            up: soc < probe.tie_soc,
+        };
+        let ties = h2 <= w.band;
+        used += pmp_step_loops(n as u32, ties);
+        if ties {
+            let mut t = PmpTie {
+                best,
+                rate: 0.0,
+                found: false,
             };
-            if (use_window && leaves(rate)) || e[0] + lambda * rate > band {
-                continue;
+            for (s, e) in row.iter().enumerate() {
+                t = pmp_tie_fold(t, d, *e, s, u, r, &w);
             }
-            let better = match best {
-                None => true,
-                Some((_, b)) => (up && rate > b) || (!up && rate < b),
-            };
-            if better {
-                best = Some((s, rate));
-            }
+            best = t.best;
         }
-        let c = row[best.map_or(arg, |b| b.0)];
+        let c = row[best];
         fuel += c[0] * dt;
         energy += c[1] * dt;
         lambda += dt * pmp_costate_rate(params, d, soc, lambda, c[1]);
         let i = battery_current(d, soc, c[1]).0;
         soc += dt * (-i / d.bat_capacity_c);
+        k += 1;
     }
     ProbeStateGpu {
         soc,
@@ -137,6 +311,7 @@ pub fn pmp_sweep_probe(
         fuel_kg: fuel,
         battery_j: energy,
         stuck_step: stuck,
+        next_step: k as u32,
         ..*state
     }
 }
@@ -147,25 +322,35 @@ fn pmp_leaves_window(d: &DesignGpu, soc: f32, rate: f32, dt: f32) -> bool {
     (next < d.bat_soc_min && rate < 0.0) || (next > d.bat_soc_max && rate > 0.0)
 }
 
-/// Every probe over the whole cycle (what the host's segmented dispatches add up to), from the
-/// designs' initial SOC.
+/// Every probe over the whole cycle from the designs' initial SOC, invoked again and again as
+/// the host dispatches the kernel until every probe is through.
 pub fn pmp_sweep(
     params: &SweepParamsGpu,
     designs: &[DesignGpu],
     steps: &[StepGpu],
     table: &[[f32; 2]],
+    step_info: &[[f32; 4]],
     probes: &[ProbeGpu],
 ) -> Vec<ProbeStateGpu> {
     let whole = SweepParamsGpu {
-        step_begin: 0,
         step_end: params.n_steps,
         ..*params
     };
     probes
         .iter()
         .map(|p| {
-            let start = ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0);
-            pmp_sweep_probe(&whole, designs, steps, table, p, &start)
+            let mut st =
+                ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0);
+            while st.next_step < whole.step_end && st.stuck_step < 0 {
+                let before = st.next_step;
+                st = pmp_sweep_probe(&whole, designs, steps, table, step_info, p, &st);
+                assert!(
+                    st.next_step > before || st.stuck_step >= 0,
+                    "loop budget {} is less than one step needs",
+                    whole.loop_budget
+                );
+            }
+            st
         })
         .collect()
 }
@@ -193,11 +378,13 @@ mod tests {
             let c = crate::cycle::built_in("udds").unwrap();
             let steps = c.steps();
             let reference = cycle_candidates(&v, &c, opt.ratios, opt.torques);
-            let (table, unmet) = candidate_table(&v, &steps, opt.ratios, opt.torques);
+            let (raw, raw_info) = candidate_table(&v, &steps, opt.ratios, opt.torques, false);
+            let (table, info) = candidate_table(&v, &steps, opt.ratios, opt.torques, true);
             // Same admissible candidates per step, in the same order.
             let n_slots = candidate_slots(opt.ratios, opt.torques) as usize;
             for (k, st) in reference.steps.iter().enumerate() {
-                let row: Vec<_> = table[k * n_slots..(k + 1) * n_slots]
+                let per_step = crate::layout::step_entries(n_slots as u32) as usize;
+                let row: Vec<_> = raw[k * per_step..k * per_step + n_slots]
                     .iter()
                     .filter(|e| e[0] >= 0.0)
                     .collect();
@@ -206,8 +393,23 @@ mod tests {
                     assert_eq!(a[0], b.fuel_rate as f32);
                     assert_eq!(a[1], b.power_battery as f32);
                 }
-                assert!((f64::from(unmet[k]) - st.unmet_nm).abs() < 1e-3);
+                assert!((f64::from(raw_info[k][0]) - st.unmet_nm).abs() < 1e-3);
+                assert_eq!(info[k][1] as usize, st.candidates.len());
+                assert!(info[k][2] <= info[k][1]);
             }
+            // The same table with every admissible candidate searched at every step.
+            let all: Vec<[f32; 4]> = info.iter().map(|i| [i[0], i[1], 0.0, 0.0]).collect();
+            // Nearly every step has a front, far shorter than its candidates.
+            let fronts = info.iter().filter(|i| i[2] > 0.0).count();
+            assert!(
+                fronts * 100 >= info.len() * 95,
+                "{fronts} of {} steps",
+                info.len()
+            );
+            let (sum_adm, sum_front) = info
+                .iter()
+                .fold((0.0, 0.0), |(a, f), i| (a + i[1], f + i[2]));
+            assert!(sum_front * 3.0 < sum_adm, "{sum_front} of {sum_adm}");
             let params = SweepParamsGpu {
                 n_steps: steps.len() as u32,
                 n_ratios: opt.ratios,
@@ -216,14 +418,17 @@ mod tests {
                 n_designs: 1,
                 n_probes: 1,
                 row_stride: 0,
-                step_begin: 0,
+                loop_budget: crate::layout::march_loop_budget(8),
                 gamma_high_kg_s: opt.gamma_high_kg_s as f32,
                 gamma_low_kg_s: opt.gamma_low_kg_s as f32,
                 step_end: steps.len() as u32,
-                _pad0: 0,
+                front_capacity: crate::layout::FRONT_CAPACITY,
+                ..bytemuck::Zeroable::zeroed()
             };
             let designs = [DesignGpu::from_vehicle(&v)];
             let gsteps: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
+            // At λ0 = −0.7 SOC rides its ceiling, where the window shuts out the front's
+            // charging end and every admissible candidate is searched.
             for lambda0 in [-0.6, -0.656, -0.7] {
                 let lambda0 = lambda0 * f64::from(strings) / 5.0;
                 let tie = Tie {
@@ -247,7 +452,37 @@ mod tests {
                     tie_soc: 0.7,
                     tie_band_kg_s: 1e-9,
                 };
-                let g = pmp_sweep(&params, &designs, &gsteps, &table, &[probe])[0];
+                let g = pmp_sweep(&params, &designs, &gsteps, &table, &info, &[probe])[0];
+                // Marching the front chooses what marching every candidate chooses.
+                let full = pmp_sweep(&params, &designs, &gsteps, &table, &all, &[probe])[0];
+                // A small loop budget (the march in many parts) changes nothing.
+                let small = SweepParamsGpu {
+                    loop_budget: 2000,
+                    ..params
+                };
+                let parts = pmp_sweep(&small, &designs, &gsteps, &table, &info, &[probe])[0];
+                assert_eq!(parts, g);
+                assert!(
+                    (g.fuel_kg / full.fuel_kg - 1.0).abs() < 1e-6
+                        && (g.soc - full.soc).abs() < 1e-6,
+                    "strings {strings} λ {lambda0}: front {g:?} vs every candidate {full:?}"
+                );
+                // So do the tie-phase probes (wide bands, ties broken either way), but for
+                // candidates of equal power tied within the band, which differ only in fuel
+                // (by at most the band a second): the front keeps the one of least.
+                for tie_soc in [0.65, 0.75] {
+                    let wide = ProbeGpu {
+                        tie_soc,
+                        tie_band_kg_s: 1e-6,
+                        ..probe
+                    };
+                    let a = pmp_sweep(&params, &designs, &gsteps, &table, &info, &[wide])[0];
+                    let b = pmp_sweep(&params, &designs, &gsteps, &table, &all, &[wide])[0];
+                    assert!(
+                        (a.fuel_kg / b.fuel_kg - 1.0).abs() < 1e-4 && (a.soc - b.soc).abs() < 1e-6,
+                        "strings {strings} λ {lambda0} tie {tie_soc}: front {a:?} vs every candidate {b:?}"
+                    );
+                }
                 assert_eq!(g.stuck_step, -1);
                 assert!(
                     (f64::from(g.fuel_kg) / m.fuel_kg - 1.0).abs() < 2e-3,

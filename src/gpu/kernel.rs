@@ -255,6 +255,22 @@ impl ComputeKernel {
         buffers: &[&wgpu::Buffer],
         workgroups: [u32; 3],
     ) -> Result<(), GpuError> {
+        self.dispatch_repeated(ctx, buffers, workgroups, 1)
+    }
+
+    /// [`ComputeKernel::dispatch`] `times` times over, in one compute pass with one bind group
+    /// (each dispatch sees what the one before wrote): for a kernel that carries its state in
+    /// a buffer and takes it further each time. Does not wait.
+    ///
+    /// # Errors
+    /// As [`ComputeKernel::dispatch`].
+    pub fn dispatch_repeated(
+        &self,
+        ctx: &GpuContext,
+        buffers: &[&wgpu::Buffer],
+        workgroups: [u32; 3],
+        times: u32,
+    ) -> Result<(), GpuError> {
         let fail = |message: String| GpuError::Dispatch {
             label: self.label.clone(),
             message,
@@ -307,7 +323,9 @@ impl ComputeKernel {
                 });
                 pass.set_pipeline(&self.pipeline);
                 pass.set_bind_group(0, &bind_group, &[]);
-                pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
+                for _ in 0..times {
+                    pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
+                }
             }
             ctx.queue.submit([encoder.finish()]);
         });
