@@ -123,6 +123,17 @@ impl GpuSweep {
         GpuSweep::new(gpu_context(choice).map_err(gpu_err)?)
     }
 
+    /// Loop iterations a probe may run in one dispatch of `pmp_sweep`: on a software adapter
+    /// llvmpipe's limit shared by a workgroup ([`march_loop_budget`]); on a GPU, enough for a
+    /// long cycle in one dispatch.
+    pub fn loop_budget(&self) -> u32 {
+        if self.ctx.info.device_type == wgpu::DeviceType::Cpu {
+            march_loop_budget(SWEEP_WORKGROUP)
+        } else {
+            1 << 22
+        }
+    }
+
     /// Where the time of the evaluations so far went.
     pub fn stats(&self) -> SweepStats {
         *self.stats.lock().expect("stats lock")
@@ -304,6 +315,12 @@ impl GpuSweep {
                 }
                 continue;
             }
+            // Designs of like fronts side by side: a workgroup's invocations loop as long as
+            // the longest front among them.
+            let mut order: Vec<usize> = (0..probes.len()).collect();
+            order.sort_by_key(|&i| slots[owners[i]].as_ref().map_or(0, |s| s.evals_per_march));
+            let probes: Vec<ProbeGpu> = order.iter().map(|&i| probes[i]).collect();
+            let owners: Vec<usize> = order.iter().map(|&i| owners[i]).collect();
             let mut front = vec![0u32; n_steps];
             for &k in &owners {
                 let s = slots[k].as_ref().expect("owner");
@@ -377,7 +394,7 @@ impl GpuSweep {
             n_designs: n_designs as u32,
             n_probes: n_probes as u32,
             row_stride,
-            loop_budget: march_loop_budget(SWEEP_WORKGROUP),
+            loop_budget: self.loop_budget(),
             gamma_high_kg_s: opt.gamma_high_kg_s as f32,
             gamma_low_kg_s: opt.gamma_low_kg_s as f32,
             step_end: n_steps as u32,
@@ -441,7 +458,7 @@ impl GpuSweep {
     ) -> Result<Vec<ProbeStateGpu>> {
         let ctx = &self.ctx;
         let n_steps = front.len();
-        if pmp_step_loops(n_slots, true) > march_loop_budget(SWEEP_WORKGROUP) {
+        if pmp_step_loops(n_slots, true) > self.loop_budget() {
             return Err(HevxError::Invalid(format!(
                 "{n_slots} candidate slots a step exceed what one GPU invocation may loop over (ratios × torques too large)"
             )));
@@ -467,7 +484,7 @@ impl GpuSweep {
             &states_buf,
             info_buf,
         ];
-        let mut dispatches = march_segments(front, march_loop_budget(SWEEP_WORKGROUP)).len() + 1;
+        let mut dispatches = march_segments(front, self.loop_budget()).len() + 1;
         let mut behind_at = 0u32;
         loop {
             self.sweep_kernel
