@@ -147,7 +147,8 @@ fn pmp_tie_fold(t: PmpTie, d: DesignGpu, e: vec2<f32>, s: u32, u: f32, r: f32, w
 // only with one of all but its power and fuel). Otherwise — SOC at its ceiling, λ > 0, or ties
 // toward a lower SOC in a wider band — every admissible candidate is searched.
 fn pmp_front_use(d: DesignGpu, soc: f32, lambda: f32, u: f32, r: f32, dt: f32, lo: vec2<f32>, probe: ProbeGpu) -> u32 {
-    let down = soc > probe.tie_soc;
+    // Ties go toward a higher SOC only below the tie SOC (as in pass 2).
+    let down = !(soc < probe.tie_soc);
     if lambda > 0.0 || (down && probe.tie_band_kg_s > PMP_FRONT_TIE_BAND) {
         return 0u;
     }

@@ -176,7 +176,9 @@ fn pmp_front_use(
     lo: [f32; 2],
     probe: &ProbeGpu,
 ) -> u32 {
-    let down = soc > probe.tie_soc;
+    // Ties go toward a higher SOC only below the tie SOC (as in pass 2).
+    let up = soc < probe.tie_soc;
+    let down = !up;
     if lambda > 0.0 || (down && probe.tie_band_kg_s > PMP_FRONT_TIE_BAND) {
         return 0;
     }
