@@ -680,53 +680,62 @@ fn march_of(r: &ProbeStateGpu, evaluations: u64) -> March {
 /// Says once per process that `auto` fell back to the CPU.
 static FALLBACK_NOTICE: Once = Once::new();
 
-/// Evaluates with the chosen backend. `auto` takes a GPU adapter with compute support and
-/// otherwise the CPU path, saying so once on stderr. The GPU sweep runs `pmp` only. Returns the
-/// records and the name of what ran them.
-pub fn evaluate_with(
-    backend: Backend,
-    choice: &AdapterChoice,
-    designs: &[Design],
-    cycles: &[Cycle],
-    controller: &str,
-    opt: &OptimalParams,
-) -> Result<(Vec<EvalRecord>, String)> {
-    let cpu_label = || {
-        format!(
-            "CPU reference, {} rayon threads",
-            rayon::current_num_threads()
-        )
-    };
-    let gpu = match backend {
-        Backend::Cpu => None,
-        Backend::Gpu => {
-            if controller != "pmp" {
-                return Err(HevxError::Invalid(format!(
-                    "the GPU backend evaluates the pmp controller only, not `{controller}` (use --backend cpu)"
-                )));
+/// A backend opened once for many evaluations (a sweep's chunks): the GPU sweep with its
+/// device and pipelines, or the CPU reference path.
+pub struct Evaluator {
+    gpu: Option<GpuSweep>,
+}
+
+impl Evaluator {
+    /// Opens `backend` for `controller`: `auto` takes a GPU adapter with compute support and
+    /// otherwise the CPU path, saying so once on stderr. The GPU sweep runs `pmp` only.
+    pub fn open(backend: Backend, choice: &AdapterChoice, controller: &str) -> Result<Evaluator> {
+        let gpu = match backend {
+            Backend::Cpu => None,
+            Backend::Gpu => {
+                if controller != "pmp" {
+                    return Err(HevxError::Invalid(format!(
+                        "the GPU backend evaluates the pmp controller only, not `{controller}` (use --backend cpu)"
+                    )));
+                }
+                Some(GpuSweep::open(choice)?)
             }
-            Some(GpuSweep::open(choice)?)
-        }
-        Backend::Auto => {
-            if controller != "pmp" {
-                None
-            } else {
-                match GpuSweep::open(choice) {
-                    Ok(g) => Some(g),
-                    Err(e) => {
-                        FALLBACK_NOTICE
-                            .call_once(|| eprintln!("note: {e}; evaluating on the CPU instead"));
-                        None
+            Backend::Auto => {
+                if controller != "pmp" {
+                    None
+                } else {
+                    match GpuSweep::open(choice) {
+                        Ok(g) => Some(g),
+                        Err(e) => {
+                            FALLBACK_NOTICE.call_once(|| {
+                                eprintln!("note: {e}; evaluating on the CPU instead")
+                            });
+                            None
+                        }
                     }
                 }
             }
+        };
+        Ok(Evaluator { gpu })
+    }
+
+    /// The records of every design on every cycle, and the name of what ran them.
+    pub fn evaluate(
+        &self,
+        designs: &[Design],
+        cycles: &[Cycle],
+        controller: &str,
+        opt: &OptimalParams,
+    ) -> Result<(Vec<EvalRecord>, String)> {
+        match &self.gpu {
+            Some(g) => Ok((g.evaluate(designs, cycles, opt)?, g.adapter())),
+            None => Ok((
+                evaluate_designs(designs, cycles, controller, opt)?,
+                format!(
+                    "CPU reference, {} rayon threads",
+                    rayon::current_num_threads()
+                ),
+            )),
         }
-    };
-    match gpu {
-        Some(g) => Ok((g.evaluate(designs, cycles, opt)?, g.adapter())),
-        None => Ok((
-            evaluate_designs(designs, cycles, controller, opt)?,
-            cpu_label(),
-        )),
     }
 }

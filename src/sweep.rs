@@ -516,7 +516,7 @@ mod tests {
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use crate::backend::{evaluate_with, Backend};
+use crate::backend::{Backend, Evaluator};
 use crate::evaluate::EvalRecord;
 use crate::gpu::device::AdapterChoice;
 use crate::perf::PerfMetrics;
@@ -642,6 +642,8 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
     let mut backend_label = String::new();
     let mut done_designs = 0usize;
     let t_run = std::time::Instant::now();
+    // The device and its pipelines once for the whole sweep (only if there is work).
+    let mut evaluator: Option<Evaluator> = None;
     for (c, chunk) in chunks.iter().enumerate() {
         // Chunk numbers are global over the shard's designs, so a resumed run finds its parts.
         let path = part_path(&o.out, chunk[0] / n / sweep.chunk_designs);
@@ -657,9 +659,10 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
             .iter()
             .map(|&id| sweep.design(id))
             .collect::<Result<Vec<_>>>()?;
-        let (records, label) = evaluate_with(
-            o.backend,
-            &o.choice,
+        if evaluator.is_none() {
+            evaluator = Some(Evaluator::open(o.backend, &o.choice, &sweep.controller)?);
+        }
+        let (records, label) = evaluator.as_ref().expect("opened").evaluate(
             &designs,
             &sweep.cycles,
             &sweep.controller,
