@@ -197,6 +197,16 @@ impl GpuSweep {
         }
         let gsteps: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
         let n_slots = candidate_slots(opt.ratios, opt.torques);
+        let per_design = n_steps as u64 * u64::from(step_entries(n_slots)) * 8;
+        if max_items_per_binding(ctx, per_design) == 0 {
+            return Err(HevxError::Invalid(format!(
+                "cycle `{}`: one design's candidate table ({} steps, {:.0} MiB) exceeds the adapter's storage-binding limit ({} MiB); use --backend cpu or a shorter cycle",
+                c.name,
+                n_steps,
+                per_design as f64 / 1048576.0,
+                ctx.limits.max_storage_buffer_binding_size.min(ctx.limits.max_buffer_size) / 1048576
+            )));
+        }
         let pool = self.batch_size(n_steps, n_slots).min(designs.len());
         let steps_buf = storage_buffer(ctx, "steps", &gsteps);
         let designs_buf = storage_buffer(ctx, "designs", &vec![DesignGpu::zeroed(); pool]);
