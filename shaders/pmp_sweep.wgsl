@@ -67,15 +67,28 @@ fn pmp_step_loops(n: u32, ties: bool) -> u32 {
     return 1u + quads;
 }
 
-// What pass 1 keeps: the least and second-least H within the window and over all, and the
-// entries of the least.
+// The least and second-least H of a set of entries, and the entry of the least.
+struct PmpLeast2 {
+    h: f32,
+    h2: f32,
+    arg: u32,
+}
+
+// Folds H = h of entry `s` into `l`.
+fn pmp_least2(l: PmpLeast2, h: f32, s: u32) -> PmpLeast2 {
+    if h < l.h {
+        return PmpLeast2(h, l.h, s);
+    }
+    if h < l.h2 {
+        return PmpLeast2(l.h, h, l.arg);
+    }
+    return l;
+}
+
+// What pass 1 keeps: the least two H within the window and over all.
 struct PmpLeast {
-    h_win: f32,
-    h_any: f32,
-    arg_win: u32,
-    arg_any: u32,
-    h2_win: f32,
-    h2_any: f32,
+    win: PmpLeast2,
+    any: PmpLeast2,
 }
 
 // Pass 1 over entry `s` (fuel, power) = e.
@@ -84,21 +97,9 @@ fn pmp_least_fold(a: PmpLeast, d: DesignGpu, e: vec2<f32>, s: u32, u: f32, r: f3
     let sr = pmp_soc_rate(u, r, d.bat_capacity_c, e.y);
     if sr.ok {
         let h = e.x + lambda * sr.rate;
-        if h < o.h_any {
-            o.h2_any = o.h_any;
-            o.h_any = h;
-            o.arg_any = s;
-        } else if h < o.h2_any {
-            o.h2_any = h;
-        }
+        o.any = pmp_least2(o.any, h, s);
         if !pmp_leaves_window(d, soc, sr.rate, dt) {
-            if h < o.h_win {
-                o.h2_win = o.h_win;
-                o.h_win = h;
-                o.arg_win = s;
-            } else if h < o.h2_win {
-                o.h2_win = h;
-            }
+            o.win = pmp_least2(o.win, h, s);
         }
     }
     return o;
@@ -219,7 +220,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         // Pass 1: least H within the window (and its argmin), and over all as the fallback.
         // Both passes take four entries an iteration (llvmpipe counts loop iterations).
-        var a = PmpLeast(INF, INF, 0u, 0u, INF, INF);
+        let none = PmpLeast2(INF, INF, 0u);
+        var a = PmpLeast(none, none);
         for (var s = 0u; s < n; s += 4u) {
             a = pmp_least_fold(a, d, table[pmp_entry(at, s, n1, gap)], s, u, r, soc, lambda, dt);
             if s + 1u < n {
@@ -232,15 +234,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                 a = pmp_least_fold(a, d, table[pmp_entry(at, s + 3u, n1, gap)], s + 3u, u, r, soc, lambda, dt);
             }
         }
-        let use_window = a.h_win < INF;
-        var h_min = a.h_any;
-        var h2 = a.h2_any;
-        var best = a.arg_any;
+        let use_window = a.win.h < INF;
+        var least = a.any;
         if use_window {
-            h_min = a.h_win;
-            h2 = a.h2_win;
-            best = a.arg_win;
+            least = a.win;
         }
+        let h_min = least.h;
+        let h2 = least.h2;
+        var best = least.arg;
         if h_min >= INF {
             stuck = i32(k);
             break;

@@ -61,16 +61,30 @@ pub fn pmp_step_loops(n: u32, ties: bool) -> u32 {
     }
 }
 
-/// What pass 1 keeps: the least and second-least H within the window and over all, and the
-/// entries of the least.
+/// The least and second-least H of a set of entries, and the entry of the least.
+#[derive(Debug, Clone, Copy)]
+struct PmpLeast2 {
+    h: f32,
+    h2: f32,
+    arg: usize,
+}
+
+/// Folds H = `h` of entry `s` into `l`.
+fn pmp_least2(l: PmpLeast2, h: f32, s: usize) -> PmpLeast2 {
+    if h < l.h {
+        PmpLeast2 { h, h2: l.h, arg: s }
+    } else if h < l.h2 {
+        PmpLeast2 { h2: h, ..l }
+    } else {
+        l
+    }
+}
+
+/// What pass 1 keeps: the least two H within the window and over all.
 #[derive(Debug, Clone, Copy)]
 struct PmpLeast {
-    h_win: f32,
-    h_any: f32,
-    arg_win: usize,
-    arg_any: usize,
-    h2_win: f32,
-    h2_any: f32,
+    win: PmpLeast2,
+    any: PmpLeast2,
 }
 
 /// Pass 1 over entry `s` (fuel, power) = `e`.
@@ -89,21 +103,9 @@ fn pmp_least_fold(
     let mut o = a;
     if let Some(rate) = pmp_soc_rate(u, r, d.bat_capacity_c, e[1]) {
         let h = e[0] + lambda * rate;
-        if h < o.h_any {
-            o.h2_any = o.h_any;
-            o.h_any = h;
-            o.arg_any = s;
-        } else if h < o.h2_any {
-            o.h2_any = h;
-        }
+        o.any = pmp_least2(o.any, h, s);
         if !pmp_leaves_window(d, soc, rate, dt) {
-            if h < o.h_win {
-                o.h2_win = o.h_win;
-                o.h_win = h;
-                o.arg_win = s;
-            } else if h < o.h2_win {
-                o.h2_win = h;
-            }
+            o.win = pmp_least2(o.win, h, s);
         }
     }
     o
@@ -252,25 +254,23 @@ pub fn pmp_sweep_probe(
         if used + pmp_step_loops(n as u32, true) > params.loop_budget {
             break;
         }
-        let row: Vec<[f32; 2]> = (0..n).map(|s| table[pmp_entry(at, s, n1, gap)]).collect();
+        let entry = |s: usize| table[pmp_entry(at, s, n1, gap)];
         // Pass 1: least H within the window (and its argmin), and over all as the fallback.
+        let none = PmpLeast2 {
+            h: f32::INFINITY,
+            h2: f32::INFINITY,
+            arg: 0,
+        };
         let mut a = PmpLeast {
-            h_win: f32::INFINITY,
-            h_any: f32::INFINITY,
-            arg_win: 0,
-            arg_any: 0,
-            h2_win: f32::INFINITY,
-            h2_any: f32::INFINITY,
+            win: none,
+            any: none,
         };
-        for (s, e) in row.iter().enumerate() {
-            a = pmp_least_fold(a, d, *e, s, u, r, soc, lambda, dt);
+        for s in 0..n {
+            a = pmp_least_fold(a, d, entry(s), s, u, r, soc, lambda, dt);
         }
-        let use_window = a.h_win < f32::INFINITY;
-        let (h_min, h2, mut best) = if use_window {
-            (a.h_win, a.h2_win, a.arg_win)
-        } else {
-            (a.h_any, a.h2_any, a.arg_any)
-        };
+        let use_window = a.win.h < f32::INFINITY;
+        let least = if use_window { a.win } else { a.any };
+        let (h_min, h2, mut best) = (least.h, least.h2, least.arg);
         if h_min == f32::INFINITY {
             stuck = k as i32;
             break;
@@ -294,12 +294,12 @@ pub fn pmp_sweep_probe(
                 rate: 0.0,
                 found: false,
             };
-            for (s, e) in row.iter().enumerate() {
-                t = pmp_tie_fold(t, d, *e, s, u, r, &w);
+            for s in 0..n {
+                t = pmp_tie_fold(t, d, entry(s), s, u, r, &w);
             }
             best = t.best;
         }
-        let c = row[best];
+        let c = entry(best);
         fuel += c[0] * dt;
         energy += c[1] * dt;
         lambda += dt * pmp_costate_rate(params, d, soc, lambda, c[1]);

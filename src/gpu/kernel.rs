@@ -181,23 +181,86 @@ impl ComputeKernel {
     /// software adapter). Each set is bound as in [`ComputeKernel::dispatch`].
     ///
     /// # Errors
-    /// [`GpuError::Dispatch`] when a set has the wrong number of buffers or wgpu rejects a bind
-    /// group, pass or the submission.
+    /// As [`ComputeKernel::dispatch`], for any of the sets.
     pub fn dispatch_sequence(
         &self,
         ctx: &GpuContext,
         sets: &[Vec<&wgpu::Buffer>],
         workgroups: [u32; 3],
     ) -> Result<(), GpuError> {
+        let sets: Vec<&[&wgpu::Buffer]> = sets.iter().map(Vec::as_slice).collect();
+        self.submit(ctx, &sets, workgroups, 1)
+    }
+
+    /// Bind `buffers` (whole, in binding order), encode one compute pass of `workgroups` and
+    /// submit it. Does not wait: [`read_buffer`] waits for the work before copying.
+    ///
+    /// # Errors
+    /// [`GpuError::Dispatch`] when the number of buffers or a buffer's usage does not match the
+    /// bindings, a workgroup count exceeds `max_compute_workgroups_per_dimension`, or wgpu
+    /// rejects the bind group, pass or submission (e.g. a buffer smaller than the shader's
+    /// struct, or larger than `max_storage_buffer_binding_size`).
+    pub fn dispatch(
+        &self,
+        ctx: &GpuContext,
+        buffers: &[&wgpu::Buffer],
+        workgroups: [u32; 3],
+    ) -> Result<(), GpuError> {
+        self.dispatch_repeated(ctx, buffers, workgroups, 1)
+    }
+
+    /// [`ComputeKernel::dispatch`] `times` times over, in one compute pass with one bind group
+    /// (each dispatch sees what the one before wrote): for a kernel that carries its state in
+    /// a buffer and takes it further each time. Does not wait.
+    ///
+    /// # Errors
+    /// As [`ComputeKernel::dispatch`].
+    pub fn dispatch_repeated(
+        &self,
+        ctx: &GpuContext,
+        buffers: &[&wgpu::Buffer],
+        workgroups: [u32; 3],
+        times: u32,
+    ) -> Result<(), GpuError> {
+        self.submit(ctx, &[buffers], workgroups, times)
+    }
+
+    /// Checks every buffer set against the bindings and `workgroups` against the device, then
+    /// encodes one compute pass per set with `times` dispatches each into one command buffer
+    /// and submits it.
+    fn submit(
+        &self,
+        ctx: &GpuContext,
+        sets: &[&[&wgpu::Buffer]],
+        workgroups: [u32; 3],
+        times: u32,
+    ) -> Result<(), GpuError> {
         let fail = |message: String| GpuError::Dispatch {
             label: self.label.clone(),
             message,
         };
-        if let Some(bad) = sets.iter().find(|b| b.len() != self.bindings.len()) {
+        for buffers in sets {
+            if buffers.len() != self.bindings.len() {
+                return Err(fail(format!(
+                    "the kernel has {} bindings but {} buffers were given",
+                    self.bindings.len(),
+                    buffers.len()
+                )));
+            }
+            for (i, (buffer, binding)) in buffers.iter().zip(&self.bindings).enumerate() {
+                if !buffer.usage().contains(binding.usage()) {
+                    return Err(fail(format!(
+                        "binding {i} is {binding:?} but its buffer has usage {:?}",
+                        buffer.usage()
+                    )));
+                }
+            }
+        }
+        let max = ctx.limits.max_compute_workgroups_per_dimension;
+        if workgroups.iter().any(|&n| n > max) {
             return Err(fail(format!(
-                "the kernel has {} bindings but a set has {} buffers",
-                self.bindings.len(),
-                bad.len()
+                "workgroups {workgroups:?} exceed max_compute_workgroups_per_dimension = {max} \
+                 (size dispatches with workgroups_for)"
             )));
         }
         let ((), error) = capture_errors(&ctx.device, || {
@@ -231,98 +294,6 @@ impl ComputeKernel {
                 });
                 pass.set_pipeline(&self.pipeline);
                 pass.set_bind_group(0, g, &[]);
-                pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
-            }
-            ctx.queue.submit([encoder.finish()]);
-        });
-        match error {
-            Some(error) => Err(fail(error.to_string())),
-            None => Ok(()),
-        }
-    }
-
-    /// Bind `buffers` (whole, in binding order), encode one compute pass of `workgroups` and
-    /// submit it. Does not wait: [`read_buffer`] waits for the work before copying.
-    ///
-    /// # Errors
-    /// [`GpuError::Dispatch`] when the number of buffers or a buffer's usage does not match the
-    /// bindings, a workgroup count exceeds `max_compute_workgroups_per_dimension`, or wgpu
-    /// rejects the bind group, pass or submission (e.g. a buffer smaller than the shader's
-    /// struct, or larger than `max_storage_buffer_binding_size`).
-    pub fn dispatch(
-        &self,
-        ctx: &GpuContext,
-        buffers: &[&wgpu::Buffer],
-        workgroups: [u32; 3],
-    ) -> Result<(), GpuError> {
-        self.dispatch_repeated(ctx, buffers, workgroups, 1)
-    }
-
-    /// [`ComputeKernel::dispatch`] `times` times over, in one compute pass with one bind group
-    /// (each dispatch sees what the one before wrote): for a kernel that carries its state in
-    /// a buffer and takes it further each time. Does not wait.
-    ///
-    /// # Errors
-    /// As [`ComputeKernel::dispatch`].
-    pub fn dispatch_repeated(
-        &self,
-        ctx: &GpuContext,
-        buffers: &[&wgpu::Buffer],
-        workgroups: [u32; 3],
-        times: u32,
-    ) -> Result<(), GpuError> {
-        let fail = |message: String| GpuError::Dispatch {
-            label: self.label.clone(),
-            message,
-        };
-        if buffers.len() != self.bindings.len() {
-            return Err(fail(format!(
-                "the kernel has {} bindings but {} buffers were given",
-                self.bindings.len(),
-                buffers.len()
-            )));
-        }
-        for (i, (buffer, binding)) in buffers.iter().zip(&self.bindings).enumerate() {
-            if !buffer.usage().contains(binding.usage()) {
-                return Err(fail(format!(
-                    "binding {i} is {binding:?} but its buffer has usage {:?}",
-                    buffer.usage()
-                )));
-            }
-        }
-        let max = ctx.limits.max_compute_workgroups_per_dimension;
-        if workgroups.iter().any(|&n| n > max) {
-            return Err(fail(format!(
-                "workgroups {workgroups:?} exceed max_compute_workgroups_per_dimension = {max} \
-                 (size dispatches with workgroups_for)"
-            )));
-        }
-        let ((), error) = capture_errors(&ctx.device, || {
-            let entries: Vec<wgpu::BindGroupEntry> = buffers
-                .iter()
-                .enumerate()
-                .map(|(i, b)| wgpu::BindGroupEntry {
-                    binding: i as u32,
-                    resource: b.as_entire_binding(),
-                })
-                .collect();
-            let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some(&self.label),
-                layout: &self.layout,
-                entries: &entries,
-            });
-            let mut encoder = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some(&self.label),
-                });
-            {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some(&self.label),
-                    timestamp_writes: None,
-                });
-                pass.set_pipeline(&self.pipeline);
-                pass.set_bind_group(0, &bind_group, &[]);
                 for _ in 0..times {
                     pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
                 }
