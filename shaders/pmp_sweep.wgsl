@@ -1,4 +1,6 @@
-// pmp_sweep: one invocation per (design, co-state probe). Marches the probe from its state's
+// pmp_sweep: one subgroup per (design, co-state probe), its lanes searching each step's
+// candidates side by side (so that they read neighbouring entries and loop alike) and agreeing
+// on the least H with subgroup reductions. Marches the probe from its state's
 // next_step toward params.step_end over the candidate front of each step of the design's table
 // (shaders/candidate_table.wgsl: the staircase's step_info.z entries from entry n_slots of the
 // step's region, with the step_info.w within the band at the end of the front's room where ties
@@ -55,16 +57,6 @@ fn pmp_entry(at: u32, s: u32, n1: u32, gap: u32) -> u32 {
         return at + s;
     }
     return at + s + gap;
-}
-
-// Loop iterations of one step over n entries: pass 1, and pass 2 when `ties`, four entries an
-// iteration.
-fn pmp_step_loops(n: u32, ties: bool) -> u32 {
-    let quads = (n + 3u) / 4u;
-    if ties {
-        return 1u + 2u * quads;
-    }
-    return 1u + quads;
 }
 
 // The least and second-least H of a set of entries, and the entry of the least.
@@ -171,9 +163,55 @@ const PMP_FRONT_TIE_BAND: f32 = 1.05e-6;
 // PMP_STRICT_TIE_BAND in src/cpu/pmp_sweep.rs.
 const PMP_STRICT_TIE_BAND: f32 = 1e-8;
 
+// The least two H over a subgroup's lanes, each holding the least two of its entries (lane
+// l: entries l, l + lanes, …): the least H, the least index it is found at (as one scan in
+// order finds it), and the second least of all.
+fn pmp_least2_reduce(l: PmpLeast2, lane: u32) -> PmpLeast2 {
+    let h = subgroupMin(l.h);
+    let arg = subgroupMin(select(0xffffffffu, l.arg, l.h == h));
+    // The second least is another lane's least or any lane's second.
+    let first = subgroupMin(select(0xffffffffu, lane, l.h == h));
+    let other = select(l.h, INF, lane == first);
+    return PmpLeast2(h, min(subgroupMin(l.h2), subgroupMin(other)), arg);
+}
+
+// Pass 2 over a subgroup's lanes: the tied entry moving SOC furthest toward the tie SOC, the
+// least index of those (as one scan in order finds it); `t` where no lane found one.
+fn pmp_tie_reduce(t: PmpTie, up: bool) -> PmpTie {
+    if !subgroupAny(t.found) {
+        return t;
+    }
+    var rate = 0.0;
+    if up {
+        rate = subgroupMax(select(-INF, t.rate, t.found));
+    } else {
+        rate = subgroupMin(select(INF, t.rate, t.found));
+    }
+    let best = subgroupMin(select(0xffffffffu, t.best, t.found && t.rate == rate));
+    return PmpTie(best, rate, true);
+}
+
+// Loop iterations of one step over n entries on `lanes` lanes: pass 1, and pass 2 when `ties`.
+fn pmp_step_loops(n: u32, ties: bool, lanes: u32) -> u32 {
+    let rounds = (n + lanes - 1u) / lanes;
+    if ties {
+        return 1u + 2u * rounds;
+    }
+    return 1u + rounds;
+}
+
+// One subgroup per probe: its lanes search a step's entries side by side (lane l takes
+// entries l, l + lanes, …) and agree on the candidate, so they march in step. Which
+// workgroup and subgroup: probe (workgroup · subgroups a workgroup + subgroup).
 @compute @workgroup_size(8)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let pi = gid.x + gid.y * params.row_stride;
+fn main(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_subgroups) n_sub: u32,
+    @builtin(subgroup_id) sub: u32,
+    @builtin(subgroup_invocation_id) lane: u32,
+    @builtin(subgroup_size) lanes: u32,
+) {
+    let pi = (wg.x + wg.y * params.row_stride) * n_sub + sub;
     if pi >= params.n_probes {
         return;
     }
@@ -215,29 +253,19 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                 }
             }
         }
-        if used + pmp_step_loops(n, true) > params.loop_budget {
+        if used + pmp_step_loops(n, true, lanes) > params.loop_budget {
             break;
         }
         // Pass 1: least H within the window (and its argmin), and over all as the fallback.
-        // Both passes take four entries an iteration (llvmpipe counts loop iterations).
         let none = PmpLeast2(INF, INF, 0u);
         var a = PmpLeast(none, none);
-        for (var s = 0u; s < n; s += 4u) {
+        for (var s = lane; s < n; s += lanes) {
             a = pmp_least_fold(a, d, table[pmp_entry(at, s, n1, gap)], s, u, r, soc, lambda, dt);
-            if s + 1u < n {
-                a = pmp_least_fold(a, d, table[pmp_entry(at, s + 1u, n1, gap)], s + 1u, u, r, soc, lambda, dt);
-            }
-            if s + 2u < n {
-                a = pmp_least_fold(a, d, table[pmp_entry(at, s + 2u, n1, gap)], s + 2u, u, r, soc, lambda, dt);
-            }
-            if s + 3u < n {
-                a = pmp_least_fold(a, d, table[pmp_entry(at, s + 3u, n1, gap)], s + 3u, u, r, soc, lambda, dt);
-            }
         }
-        let use_window = a.win.h < INF;
-        var least = a.any;
-        if use_window {
-            least = a.win;
+        var least = pmp_least2_reduce(a.win, lane);
+        let use_window = least.h < INF;
+        if !use_window {
+            least = pmp_least2_reduce(a.any, lane);
         }
         let h_min = least.h;
         let h2 = least.h2;
@@ -251,22 +279,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         // argmin of pass 1 stands in should rounding differ between the passes.
         let w = PmpWindow(soc, lambda, dt, use_window, h_min + max(probe.tie_band_kg_s, 4e-7 * abs(h_min)), soc < probe.tie_soc);
         let ties = h2 <= w.band;
-        used += pmp_step_loops(n, ties);
+        used += pmp_step_loops(n, ties, lanes);
         if ties {
             var t = PmpTie(best, 0.0, false);
-            for (var s = 0u; s < n; s += 4u) {
+            for (var s = lane; s < n; s += lanes) {
                 t = pmp_tie_fold(t, d, table[pmp_entry(at, s, n1, gap)], s, u, r, w);
-                if s + 1u < n {
-                    t = pmp_tie_fold(t, d, table[pmp_entry(at, s + 1u, n1, gap)], s + 1u, u, r, w);
-                }
-                if s + 2u < n {
-                    t = pmp_tie_fold(t, d, table[pmp_entry(at, s + 2u, n1, gap)], s + 2u, u, r, w);
-                }
-                if s + 3u < n {
-                    t = pmp_tie_fold(t, d, table[pmp_entry(at, s + 3u, n1, gap)], s + 3u, u, r, w);
-                }
             }
-            best = t.best;
+            best = pmp_tie_reduce(t, w.up).best;
         }
         let c = table[pmp_entry(at, best, n1, gap)];
         fuel += c.x * dt;
@@ -276,5 +295,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         soc += dt * (-i / d.bat_capacity_c);
         k++;
     }
-    states[pi] = ProbeStateGpu(soc, lambda, fuel, energy, stuck, k, 0u, 0u);
+    if lane == 0u {
+        states[pi] = ProbeStateGpu(soc, lambda, fuel, energy, stuck, k, 0u, 0u);
+    }
 }

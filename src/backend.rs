@@ -44,8 +44,8 @@ pub enum Backend {
 
 /// Workgroup size of `candidate_table` (its `@workgroup_size`).
 const WORKGROUP: u32 = 64;
-/// Workgroup size of `pmp_sweep`: small, because a round may hold only a few probes and a
-/// software adapter runs each workgroup on one thread.
+/// Workgroup size of `pmp_sweep` (its `@workgroup_size`): each of its subgroups marches one
+/// probe; on lavapipe (8 lanes) and most GPUs (32 or more) a workgroup is one subgroup.
 const SWEEP_WORKGROUP: u32 = 8;
 /// Most designs in the device pool, whatever the binding limit allows (keeps memory bounded).
 const MAX_BATCH: usize = 4096;
@@ -77,14 +77,37 @@ pub struct SweepStats {
     pub rounds: usize,
     /// Probes marched.
     pub probes_marched: usize,
+    /// Dispatches of the march kernel (a round takes several where the loop budget cuts it).
+    pub march_dispatches: usize,
     /// Of those, the ones a shooting asked for (the rest were marched ahead on spare lanes
     /// and not needed).
     pub probes_used: usize,
 }
 
+impl SweepStats {
+    /// What was added since `before` (the pool is the latest).
+    pub fn since(&self, before: &SweepStats) -> SweepStats {
+        SweepStats {
+            pool: self.pool,
+            table_s: self.table_s - before.table_s,
+            march_s: self.march_s - before.march_s,
+            rounds: self.rounds - before.rounds,
+            probes_marched: self.probes_marched - before.probes_marched,
+            march_dispatches: self.march_dispatches - before.march_dispatches,
+            probes_used: self.probes_used - before.probes_used,
+        }
+    }
+}
+
 impl GpuSweep {
     pub fn new(ctx: GpuContext) -> Result<GpuSweep> {
         use Binding::*;
+        if !ctx.device.features().contains(wgpu::Features::SUBGROUP) {
+            return Err(HevxError::Invalid(format!(
+                "GPU: adapter {} has no subgroup operations (wgpu feature `subgroups`), which the PMP march needs; use --backend cpu",
+                ctx.label()
+            )));
+        }
         let table_kernel = ComputeKernel::new(
             &ctx,
             "candidate_table",
@@ -124,14 +147,23 @@ impl GpuSweep {
     }
 
     /// Loop iterations a probe may run in one dispatch of `pmp_sweep`: on a software adapter
-    /// llvmpipe's limit shared by a workgroup ([`march_loop_budget`]); on a GPU, enough for a
-    /// long cycle in one dispatch.
+    /// llvmpipe's limit shared by a workgroup's SIMD vectors ([`march_loop_budget`]; a vector
+    /// is a subgroup); on a GPU, enough for a long cycle in one dispatch.
     pub fn loop_budget(&self) -> u32 {
         if self.ctx.info.device_type == wgpu::DeviceType::Cpu {
-            march_loop_budget(SWEEP_WORKGROUP)
+            march_loop_budget(SWEEP_WORKGROUP.div_ceil(self.lanes().0))
         } else {
             1 << 22
         }
+    }
+
+    /// The fewest and most lanes a subgroup of the adapter has.
+    pub fn lanes(&self) -> (u32, u32) {
+        let i = &self.ctx.info;
+        (
+            i.subgroup_min_size.max(1),
+            i.subgroup_max_size.max(i.subgroup_min_size).max(1),
+        )
     }
 
     /// Where the time of the evaluations so far went.
@@ -347,7 +379,7 @@ impl GpuSweep {
                 })
                 .collect();
             let t0 = std::time::Instant::now();
-            let results = self.run_probes(
+            let (results, dispatched) = self.run_probes(
                 &designs_buf,
                 &steps_buf,
                 &table_buf,
@@ -361,6 +393,7 @@ impl GpuSweep {
             stats.march_s += t0.elapsed().as_secs_f64();
             stats.rounds += 1;
             stats.probes_marched += probes.len();
+            stats.march_dispatches += dispatched;
             // 4. Every march is kept by its design.
             for ((r, &k), p) in results.iter().zip(&owners).zip(&probes) {
                 let s = slots[k].as_mut().expect("owner");
@@ -379,6 +412,7 @@ impl GpuSweep {
             total.march_s += stats.march_s;
             total.rounds += stats.rounds;
             total.probes_marched += stats.probes_marched;
+            total.march_dispatches += stats.march_dispatches;
             total.probes_used += stats.probes_used;
         }
         Ok(out
@@ -445,14 +479,16 @@ impl GpuSweep {
             .iter()
             .map(|p| ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0))
             .collect();
-        self.run_probes(&d, &s, &t, &i, probes, &start, &front, opt, n_slots)
+        Ok(self
+            .run_probes(&d, &s, &t, &i, probes, &start, &front, opt, n_slots)?
+            .0)
     }
 
     /// Marches every probe over the whole cycle from `start` and returns the final states. A
     /// dispatch takes each probe as far as its loop budget allows; as many dispatches are
     /// queued as [`march_segments`] says the longest front of each step (`front`) needs, one
     /// more for steps where every admissible candidate is searched, and more if a probe is
-    /// still behind.
+    /// still behind. Also returns the dispatches made.
     #[allow(clippy::too_many_arguments)]
     fn run_probes(
         &self,
@@ -465,25 +501,22 @@ impl GpuSweep {
         front: &[u32],
         opt: &OptimalParams,
         n_slots: u32,
-    ) -> Result<Vec<ProbeStateGpu>> {
+    ) -> Result<(Vec<ProbeStateGpu>, usize)> {
         let ctx = &self.ctx;
         let n_steps = front.len();
-        if pmp_step_loops(n_slots, true) > self.loop_budget() {
+        let (min_lanes, max_lanes) = self.lanes();
+        if pmp_step_loops(n_slots, true, min_lanes) > self.loop_budget() {
             return Err(HevxError::Invalid(format!(
                 "{n_slots} candidate slots a step exceed what one GPU invocation may loop over (ratios × torques too large)"
             )));
         }
-        let wg = workgroups_for(ctx, probes.len() as u32, SWEEP_WORKGROUP).map_err(gpu_err)?;
+        // A workgroup marches as many probes as it has subgroups: one at least.
+        let per_group = SWEEP_WORKGROUP.div_ceil(max_lanes);
+        let wg =
+            workgroups_for(ctx, (probes.len() as u32).div_ceil(per_group), 1).map_err(gpu_err)?;
         let probes_buf = storage_buffer(ctx, "probes", probes);
         let states_buf = storage_buffer(ctx, "probe states", start);
-        let p = self.params(
-            n_steps,
-            opt,
-            n_slots,
-            0,
-            probes.len(),
-            wg[0] * SWEEP_WORKGROUP,
-        );
+        let p = self.params(n_steps, opt, n_slots, 0, probes.len(), wg[0]);
         let params_buf = uniform_buffer(ctx, "sweep params", &p);
         let set = vec![
             &params_buf,
@@ -494,9 +527,11 @@ impl GpuSweep {
             &states_buf,
             info_buf,
         ];
-        let mut dispatches = march_segments(front, self.loop_budget()).len() + 1;
+        let mut dispatches = march_segments(front, self.loop_budget(), min_lanes).len() + 1;
         let mut behind_at = 0u32;
+        let mut dispatched = 0;
         loop {
+            dispatched += dispatches;
             self.sweep_kernel
                 .dispatch_repeated(ctx, &set, wg, dispatches as u32)
                 .map_err(gpu_err)?;
@@ -508,7 +543,7 @@ impl GpuSweep {
                 .map(|s| s.next_step)
                 .min();
             match behind {
-                None => return Ok(states),
+                None => return Ok((states, dispatched)),
                 Some(k) if k <= behind_at && behind_at > 0 => {
                     return Err(HevxError::Invalid(format!(
                         "GPU: a probe of pmp_sweep made no progress past step {k}"

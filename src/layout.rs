@@ -188,7 +188,8 @@ pub struct SweepParamsGpu {
     pub n_designs: u32,
     /// Probes in this dispatch.
     pub n_probes: u32,
-    /// Invocations per row of workgroups (x extent × workgroup size), for 2-D dispatches.
+    /// Invocations per row of workgroups (x extent × workgroup size), for 2-D dispatches;
+    /// `pmp_sweep`, whose subgroups march the probes, takes workgroups per row.
     pub row_stride: u32,
     /// Loop iterations one invocation of `pmp_sweep` may run (see [`LOOP_BUDGET`]): a probe
     /// stops before a step that would exceed it and carries on in the next dispatch.
@@ -256,27 +257,27 @@ impl ProbeStateGpu {
 
 /// Loop iterations a shader may run: llvmpipe ends an invocation's loops after 65 535
 /// iterations in all, silently (with a margin here). It counts an iteration once for the SIMD
-/// vector of a workgroup's invocations however many lanes are active, so invocations of one
-/// workgroup that loop at different times add up: each of `pmp_sweep`'s probes gets
-/// [`march_loop_budget`].
+/// vector of a workgroup's invocations however many lanes are active, so vectors of one
+/// workgroup that loop at different times add up. A `pmp_sweep` probe is one subgroup (one
+/// vector) whose lanes loop together: each gets [`march_loop_budget`].
 pub const LOOP_BUDGET: u64 = 65_000;
 
-/// The loop budget of one `pmp_sweep` invocation in workgroups of `workgroup` invocations.
-pub fn march_loop_budget(workgroup: u32) -> u32 {
-    (LOOP_BUDGET / u64::from(workgroup.max(1))) as u32
+/// The loop budget of one `pmp_sweep` probe in workgroups of `vectors` SIMD vectors.
+pub fn march_loop_budget(vectors: u32) -> u32 {
+    (LOOP_BUDGET / u64::from(vectors.max(1))) as u32
 }
 
 /// The parts `[begin, end)` into which a probe's loop budget cuts its march of a cycle whose
 /// steps have fronts of `front[k]` candidates (each step loops
-/// [`crate::cpu::pmp_sweep::pmp_step_loops`] times at most; a probe stops before the step that would
-/// take it past `budget`). Their number is how many dispatches march the cycle. Empty for no
-/// steps.
-pub fn march_segments(front: &[u32], budget: u32) -> Vec<(u32, u32)> {
+/// [`crate::cpu::pmp_sweep::pmp_step_loops`] times at most on `lanes` lanes; a probe stops
+/// before the step that would take it past `budget`). Their number is how many dispatches
+/// march the cycle. Empty for no steps.
+pub fn march_segments(front: &[u32], budget: u32, lanes: u32) -> Vec<(u32, u32)> {
     let mut out = Vec::new();
     let mut begin = 0usize;
     let mut used = 0u64;
     for (k, &n) in front.iter().enumerate() {
-        let cost = u64::from(crate::cpu::pmp_sweep::pmp_step_loops(n, true));
+        let cost = u64::from(crate::cpu::pmp_sweep::pmp_step_loops(n, true, lanes));
         if k > begin && used + cost > u64::from(budget) {
             out.push((begin as u32, k as u32));
             begin = k;
@@ -319,6 +320,18 @@ pub fn kernel_source(name: &str) -> String {
         .find(|(n, _)| *n == name)
         .unwrap_or_else(|| panic!("unknown kernel {name}"))
         .1;
+    // Shader development: HEVX_KERNEL_DIR names a directory laid out as `shaders/` to read
+    // every kernel from instead of the built-in copies (no rebuild to try a change).
+    if let Ok(dir) = std::env::var("HEVX_KERNEL_DIR") {
+        let read = |p: &str| {
+            let path = format!("{dir}/{p}");
+            std::fs::read_to_string(&path)
+                .unwrap_or_else(|e| panic!("HEVX_KERNEL_DIR: cannot read {path}: {e}"))
+        };
+        let shared: Vec<String> = SHARED_WGSL.iter().map(|(n, _)| read(n)).collect();
+        let shared: Vec<&str> = shared.iter().map(|s| s.as_str()).collect();
+        return crate::gpu::assemble(&shared, &read(&format!("{name}.wgsl")));
+    }
     let shared: Vec<&str> = SHARED_WGSL.iter().map(|(_, text)| *text).collect();
     crate::gpu::assemble(&shared, kernel)
 }
@@ -361,19 +374,19 @@ mod tests {
 
     #[test]
     fn march_segments_cover_the_cycle_within_the_loop_budget() {
-        let budget = march_loop_budget(8);
-        assert_eq!(budget, 8125);
-        // 544-candidate steps: 1 + 2·136 = 273 iterations, 29 steps a part.
+        let budget = march_loop_budget(2);
+        assert_eq!(budget, 32500);
+        // 544-candidate steps on 8 lanes: 1 + 2·68 = 137 iterations, 237 steps a part.
         let full = vec![544u32; 1370];
-        let segs = march_segments(&full, budget);
-        assert_eq!(segs[0], (0, 29));
-        assert_eq!(segs.len(), 1370usize.div_ceil(29));
+        let segs = march_segments(&full, budget, 8);
+        assert_eq!(segs[0], (0, 237));
+        assert_eq!(segs.len(), 1370usize.div_ceil(237));
         // Mixed fronts: contiguous, complete, each within the budget, none extendable.
         let front: Vec<u32> = (0..5000).map(|k| (k * 7919 % 300) as u32).collect();
-        let segs = march_segments(&front, budget);
+        let segs = march_segments(&front, budget, 8);
         let cost = |a: u32, b: u32| -> u64 {
             (a..b)
-                .map(|k| 1 + 2 * u64::from(front[k as usize]).div_ceil(4))
+                .map(|k| 1 + 2 * u64::from(front[k as usize]).div_ceil(8))
                 .sum()
         };
         assert_eq!(segs.first().unwrap().0, 0);
@@ -385,7 +398,7 @@ mod tests {
         assert!(segs
             .iter()
             .all(|&(a, b)| b > a && cost(a, b) <= u64::from(budget)));
-        assert!(march_segments(&[], budget).is_empty());
+        assert!(march_segments(&[], budget, 8).is_empty());
     }
 
     /// The WGSL mirrors, as naga lays them out, have the sizes of the Rust structs.

@@ -536,6 +536,14 @@ fn cmd_bench(
         anyhow::bail!("the GPU backend evaluates the pmp controller only, not `{controller}`");
     }
     let open_s = t_open.elapsed().as_secs_f64();
+    // One design first, untimed: a software adapter compiles each shader at its first dispatch
+    // (seconds), which would otherwise weigh on a short benchmark.
+    let t_warm = std::time::Instant::now();
+    if let Some(g) = &gpu {
+        g.evaluate(&designs[..1], &cycles[..1], opt)?;
+    }
+    let warmup_s = t_warm.elapsed().as_secs_f64();
+    let stats_before = gpu.as_ref().map(|g| g.stats());
     let t0 = std::time::Instant::now();
     let (records, adapter, used) = match &gpu {
         Some(g) => (g.evaluate(&designs, &cycles, opt)?, g.adapter(), "gpu"),
@@ -562,6 +570,7 @@ fn cmd_bench(
         "backend": used,
         "adapter": adapter,
         "device_open_s": open_s,
+        "warmup_s": warmup_s,
         "controller": controller,
         "cycles": cycle_names,
         "designs": n,
@@ -573,7 +582,7 @@ fn cmd_bench(
         "candidate_evaluations": evals,
         "candidate_evaluations_per_s": evals as f64 / wall,
         "feasible_designs": feasible,
-        "gpu": gpu.as_ref().map(|g| g.stats()),
+        "gpu": gpu.as_ref().map(|g| g.stats().since(&stats_before.unwrap_or_default())),
     });
     if json {
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -600,7 +609,8 @@ fn cmd_bench(
         println!("candidate_evaluations        {evals}");
         println!("candidate_evaluations_per_s  {:.3e}", evals as f64 / wall);
         if let Some(g) = &gpu {
-            let st = g.stats();
+            println!("gpu_warmup_s                 {warmup_s:.2} (one design, untimed: shader compilation)");
+            let st = g.stats().since(&stats_before.unwrap_or_default());
             println!(
                 "gpu_pool                     {} designs on the device at once",
                 st.pool
@@ -611,6 +621,7 @@ fn cmd_bench(
                 "gpu_rounds                   {} ({} probes marched, {} used by the shootings)",
                 st.rounds, st.probes_marched, st.probes_used
             );
+            println!("gpu_march_dispatches         {}", st.march_dispatches);
         }
     }
     Ok(())

@@ -254,14 +254,15 @@ fn pmp_sweep_kernel_matches_its_twin() {
         n_slots,
         n_designs: gd.len() as u32,
         n_probes: probes.len() as u32,
-        loop_budget: hevx::layout::march_loop_budget(8),
+        loop_budget: g.loop_budget(),
         gamma_high_kg_s: opt.gamma_high_kg_s as f32,
         gamma_low_kg_s: opt.gamma_low_kg_s as f32,
         step_end: steps.len() as u32,
         front_capacity: hevx::layout::FRONT_CAPACITY,
         ..bytemuck::Zeroable::zeroed()
     };
-    let want = hevx::cpu::pmp_sweep::pmp_sweep(&params, &gd, &gs, &table, &info, &probes);
+    let lanes = g.lanes().0;
+    let want = hevx::cpu::pmp_sweep::pmp_sweep(&params, lanes, &gd, &gs, &table, &info, &probes);
     for (i, (a, b)) in got.iter().zip(&want).enumerate() {
         assert_eq!(a.stuck_step, b.stuck_step, "probe {i}: {a:?} vs {b:?}");
         assert!(

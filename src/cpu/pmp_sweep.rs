@@ -50,14 +50,14 @@ fn pmp_costate_rate(params: &SweepParamsGpu, d: &DesignGpu, soc: f32, lambda: f3
     rate
 }
 
-/// Loop iterations of one step over `n` entries in the kernel: pass 1, and pass 2 when
-/// `ties`, four entries an iteration.
-pub fn pmp_step_loops(n: u32, ties: bool) -> u32 {
-    let quads = n.div_ceil(4);
+/// Loop iterations of one step over `n` entries in the kernel on `lanes` lanes: pass 1, and
+/// pass 2 when `ties`.
+pub fn pmp_step_loops(n: u32, ties: bool, lanes: u32) -> u32 {
+    let rounds = n.div_ceil(lanes.max(1));
     if ties {
-        1 + 2 * quads
+        1 + 2 * rounds
     } else {
-        1 + quads
+        1 + rounds
     }
 }
 
@@ -77,6 +77,32 @@ fn pmp_least2(l: PmpLeast2, h: f32, s: usize) -> PmpLeast2 {
         PmpLeast2 { h2: h, ..l }
     } else {
         l
+    }
+}
+
+/// The least two H over a subgroup's lanes, each holding the least two of its entries (lane
+/// l: entries l, l + lanes, …): the least H, the least index it is found at (as one scan in
+/// order finds it), and the second least of all.
+fn pmp_least2_reduce(lanes: &[PmpLeast2]) -> PmpLeast2 {
+    let h = lanes.iter().map(|l| l.h).fold(f32::INFINITY, f32::min);
+    let arg = lanes
+        .iter()
+        .filter(|l| l.h == h)
+        .map(|l| l.arg)
+        .min()
+        .unwrap_or(usize::MAX);
+    // The second least is another lane's least or any lane's second.
+    let first = lanes.iter().position(|l| l.h == h);
+    let other = lanes
+        .iter()
+        .enumerate()
+        .map(|(i, l)| if Some(i) == first { f32::INFINITY } else { l.h })
+        .fold(f32::INFINITY, f32::min);
+    let h2 = lanes.iter().map(|l| l.h2).fold(f32::INFINITY, f32::min);
+    PmpLeast2 {
+        h,
+        h2: h2.min(other),
+        arg,
     }
 }
 
@@ -128,6 +154,28 @@ struct PmpTie {
     best: usize,
     rate: f32,
     found: bool,
+}
+
+/// Pass 2 over a subgroup's lanes: the tied entry moving SOC furthest toward the tie SOC, the
+/// least index of those (as one scan in order finds it); `t` where no lane found one.
+fn pmp_tie_reduce(lanes: &[PmpTie], t: PmpTie, up: bool) -> PmpTie {
+    let found = lanes.iter().filter(|l| l.found);
+    let rate = if up {
+        found
+            .clone()
+            .map(|l| l.rate)
+            .fold(f32::NEG_INFINITY, f32::max)
+    } else {
+        found.clone().map(|l| l.rate).fold(f32::INFINITY, f32::min)
+    };
+    match found.filter(|l| l.rate == rate).map(|l| l.best).min() {
+        Some(best) => PmpTie {
+            best,
+            rate,
+            found: true,
+        },
+        None => t,
+    }
 }
 
 /// Pass 2 over entry `s` (fuel, power) = `e`.
@@ -204,10 +252,14 @@ fn pmp_entry(at: usize, s: usize, n1: usize, gap: usize) -> usize {
     }
 }
 
-/// One invocation of the kernel: from `state.next_step` toward `step_end`, stopping before a
-/// step that would take its loops past `loop_budget`.
+/// One subgroup of the kernel on `lanes` lanes: from `state.next_step` toward `step_end`,
+/// stopping before a step that would take its loops past `loop_budget`. Each lane folds its
+/// share of a step's entries (lane l: l, l + lanes, …) and the lanes' results are reduced, as
+/// the kernel's lanes do.
+#[allow(clippy::too_many_arguments)]
 pub fn pmp_sweep_probe(
     params: &SweepParamsGpu,
+    lanes: u32,
     designs: &[DesignGpu],
     steps: &[StepGpu],
     table: &[[f32; 2]],
@@ -251,9 +303,10 @@ pub fn pmp_sweep_probe(
                 }
             }
         }
-        if used + pmp_step_loops(n as u32, true) > params.loop_budget {
+        if used + pmp_step_loops(n as u32, true, lanes) > params.loop_budget {
             break;
         }
+        let nl = lanes.max(1) as usize;
         let entry = |s: usize| table[pmp_entry(at, s, n1, gap)];
         // Pass 1: least H within the window (and its argmin), and over all as the fallback.
         let none = PmpLeast2 {
@@ -261,15 +314,25 @@ pub fn pmp_sweep_probe(
             h2: f32::INFINITY,
             arg: 0,
         };
-        let mut a = PmpLeast {
-            win: none,
-            any: none,
+        let part: Vec<PmpLeast> = (0..nl)
+            .map(|l| {
+                let mut a = PmpLeast {
+                    win: none,
+                    any: none,
+                };
+                for s in (l..n).step_by(nl) {
+                    a = pmp_least_fold(a, d, entry(s), s, u, r, soc, lambda, dt);
+                }
+                a
+            })
+            .collect();
+        let win = pmp_least2_reduce(&part.iter().map(|a| a.win).collect::<Vec<_>>());
+        let use_window = win.h < f32::INFINITY;
+        let least = if use_window {
+            win
+        } else {
+            pmp_least2_reduce(&part.iter().map(|a| a.any).collect::<Vec<_>>())
         };
-        for s in 0..n {
-            a = pmp_least_fold(a, d, entry(s), s, u, r, soc, lambda, dt);
-        }
-        let use_window = a.win.h < f32::INFINITY;
-        let least = if use_window { a.win } else { a.any };
         let (h_min, h2, mut best) = (least.h, least.h2, least.arg);
         if h_min == f32::INFINITY {
             stuck = k as i32;
@@ -287,17 +350,23 @@ pub fn pmp_sweep_probe(
             up: soc < probe.tie_soc,
         };
         let ties = h2 <= w.band;
-        used += pmp_step_loops(n as u32, ties);
+        used += pmp_step_loops(n as u32, ties, lanes);
         if ties {
-            let mut t = PmpTie {
+            let t = PmpTie {
                 best,
                 rate: 0.0,
                 found: false,
             };
-            for s in 0..n {
-                t = pmp_tie_fold(t, d, entry(s), s, u, r, &w);
-            }
-            best = t.best;
+            let part: Vec<PmpTie> = (0..nl)
+                .map(|l| {
+                    let mut t = t;
+                    for s in (l..n).step_by(nl) {
+                        t = pmp_tie_fold(t, d, entry(s), s, u, r, &w);
+                    }
+                    t
+                })
+                .collect();
+            best = pmp_tie_reduce(&part, t, w.up).best;
         }
         let c = entry(best);
         fuel += c[0] * dt;
@@ -324,10 +393,11 @@ fn pmp_leaves_window(d: &DesignGpu, soc: f32, rate: f32, dt: f32) -> bool {
     (next < d.bat_soc_min && rate < 0.0) || (next > d.bat_soc_max && rate > 0.0)
 }
 
-/// Every probe over the whole cycle from the designs' initial SOC, invoked again and again as
-/// the host dispatches the kernel until every probe is through.
+/// Every probe over the whole cycle from the designs' initial SOC on subgroups of `lanes`,
+/// invoked again and again as the host dispatches the kernel until every probe is through.
 pub fn pmp_sweep(
     params: &SweepParamsGpu,
+    lanes: u32,
     designs: &[DesignGpu],
     steps: &[StepGpu],
     table: &[[f32; 2]],
@@ -345,7 +415,7 @@ pub fn pmp_sweep(
                 ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0);
             while st.next_step < whole.step_end && st.stuck_step < 0 {
                 let before = st.next_step;
-                st = pmp_sweep_probe(&whole, designs, steps, table, step_info, p, &st);
+                st = pmp_sweep_probe(&whole, lanes, designs, steps, table, step_info, p, &st);
                 assert!(
                     st.next_step > before || st.stuck_step >= 0,
                     "loop budget {} is less than one step needs",
@@ -360,6 +430,78 @@ pub fn pmp_sweep(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Splitting a scan over lanes and reducing them finds what one scan in order finds: the
+    /// least two H and the first entry of the least, and the first tied entry of the extreme
+    /// rate, with many equal values, on any number of lanes.
+    #[test]
+    fn lane_reductions_equal_one_scan_in_order() {
+        let mut rng = crate::evaluate::SplitMix64(3);
+        for trial in 0..2000 {
+            let n = 1 + trial % 70;
+            let hs: Vec<f32> = (0..n)
+                .map(|_| {
+                    if rng.next_f64() < 0.1 {
+                        f32::INFINITY
+                    } else {
+                        (rng.next_f64() * 6.0).floor() as f32
+                    }
+                })
+                .collect();
+            let rates: Vec<f32> = (0..n)
+                .map(|_| (rng.next_f64() * 4.0).floor() as f32 - 2.0)
+                .collect();
+            let none = PmpLeast2 {
+                h: f32::INFINITY,
+                h2: f32::INFINITY,
+                arg: 0,
+            };
+            let one = hs
+                .iter()
+                .enumerate()
+                .fold(none, |l, (s, &h)| pmp_least2(l, h, s));
+            for lanes in [1usize, 2, 3, 4, 8, 16, 32, 33] {
+                let part: Vec<PmpLeast2> = (0..lanes)
+                    .map(|l| {
+                        (l..n)
+                            .step_by(lanes)
+                            .fold(none, |a, s| pmp_least2(a, hs[s], s))
+                    })
+                    .collect();
+                let r = pmp_least2_reduce(&part);
+                assert_eq!((r.h, r.h2), (one.h, one.h2), "trial {trial} lanes {lanes}");
+                if one.h < f32::INFINITY {
+                    assert_eq!(r.arg, one.arg, "trial {trial} lanes {lanes}");
+                }
+                for up in [true, false] {
+                    // Tied: H within one of the least (a stand-in for the band).
+                    let fold = |t: PmpTie, s: usize| {
+                        let better = (up && rates[s] > t.rate) || (!up && rates[s] < t.rate);
+                        if hs[s] <= one.h + 1.0 && (!t.found || better) {
+                            PmpTie {
+                                best: s,
+                                rate: rates[s],
+                                found: true,
+                            }
+                        } else {
+                            t
+                        }
+                    };
+                    let t0 = PmpTie {
+                        best: 99,
+                        rate: 0.0,
+                        found: false,
+                    };
+                    let want = (0..n).fold(t0, fold);
+                    let part: Vec<PmpTie> = (0..lanes)
+                        .map(|l| (l..n).step_by(lanes).fold(t0, fold))
+                        .collect();
+                    let got = pmp_tie_reduce(&part, t0, up);
+                    assert_eq!(got.best, want.best, "trial {trial} lanes {lanes} up {up}");
+                }
+            }
+        }
+    }
     use crate::control::candidates::cycle_candidates;
     use crate::control::pmp::{pmp_march, BatteryModel, Tie};
     use crate::control::OptimalParams;
@@ -420,7 +562,7 @@ mod tests {
                 n_designs: 1,
                 n_probes: 1,
                 row_stride: 0,
-                loop_budget: crate::layout::march_loop_budget(8),
+                loop_budget: crate::layout::march_loop_budget(1),
                 gamma_high_kg_s: opt.gamma_high_kg_s as f32,
                 gamma_low_kg_s: opt.gamma_low_kg_s as f32,
                 step_end: steps.len() as u32,
@@ -454,16 +596,20 @@ mod tests {
                     tie_soc: 0.7,
                     tie_band_kg_s: 1e-9,
                 };
-                let g = pmp_sweep(&params, &designs, &gsteps, &table, &info, &[probe])[0];
+                let g = pmp_sweep(&params, 8, &designs, &gsteps, &table, &info, &[probe])[0];
                 // Marching the front chooses what marching every candidate chooses.
-                let full = pmp_sweep(&params, &designs, &gsteps, &table, &all, &[probe])[0];
-                // A small loop budget (the march in many parts) changes nothing.
+                let full = pmp_sweep(&params, 8, &designs, &gsteps, &table, &all, &[probe])[0];
+                // A small loop budget (the march in many parts) changes nothing, nor does the
+                // number of lanes the entries are split over (one lane: a scan in order).
                 let small = SweepParamsGpu {
                     loop_budget: 2000,
                     ..params
                 };
-                let parts = pmp_sweep(&small, &designs, &gsteps, &table, &info, &[probe])[0];
-                assert_eq!(parts, g);
+                for lanes in [1, 3, 8, 32] {
+                    let parts =
+                        pmp_sweep(&small, lanes, &designs, &gsteps, &table, &info, &[probe])[0];
+                    assert_eq!(parts, g, "{lanes} lanes");
+                }
                 assert!(
                     (g.fuel_kg / full.fuel_kg - 1.0).abs() < 1e-6
                         && (g.soc - full.soc).abs() < 1e-6,
@@ -478,8 +624,10 @@ mod tests {
                         tie_band_kg_s: 1e-6,
                         ..probe
                     };
-                    let a = pmp_sweep(&params, &designs, &gsteps, &table, &info, &[wide])[0];
-                    let b = pmp_sweep(&params, &designs, &gsteps, &table, &all, &[wide])[0];
+                    let a = pmp_sweep(&params, 8, &designs, &gsteps, &table, &info, &[wide])[0];
+                    let b = pmp_sweep(&params, 8, &designs, &gsteps, &table, &all, &[wide])[0];
+                    let one = pmp_sweep(&params, 1, &designs, &gsteps, &table, &info, &[wide])[0];
+                    assert_eq!(a, one, "tie {tie_soc}: lanes");
                     assert!(
                         (a.fuel_kg / b.fuel_kg - 1.0).abs() < 1e-4 && (a.soc - b.soc).abs() < 1e-6,
                         "strings {strings} λ {lambda0} tie {tie_soc}: front {a:?} vs every candidate {b:?}"

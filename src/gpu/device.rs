@@ -269,8 +269,8 @@ pub fn preferred_adapter(choice: &AdapterChoice) -> Result<String, GpuError> {
 /// substring) and, with `fallback_adapter`, to software (`DeviceType::Cpu`) adapters; they are
 /// tried best first (discrete > integrated > virtual > CPU > other, then Vulkan > Metal > DX12 >
 /// GL), and the first that opens a device wins. The device gets the adapter's own values of the
-/// [`KeyLimits`] and wgpu's defaults (clamped to the adapter) for every other limit; no optional
-/// features are requested.
+/// [`KeyLimits`] and wgpu's defaults (clamped to the adapter) for every other limit; of the
+/// optional features only subgroup operations are requested, where the adapter has them.
 ///
 /// # Errors
 /// [`GpuError::UnknownBackend`], [`GpuError::NoAdapter`], [`GpuError::NoFallbackAdapter`],
@@ -306,7 +306,8 @@ fn open(adapter: &wgpu::Adapter) -> Result<GpuContext, String> {
     let required_limits = KeyLimits::of(&adapter_limits).apply_to(base);
     let desc = wgpu::DeviceDescriptor {
         label: Some("hevx"),
-        required_features: wgpu::Features::empty(),
+        // Subgroup operations where the adapter has them: the PMP march needs them.
+        required_features: adapter.features() & wgpu::Features::SUBGROUP,
         required_limits,
         ..Default::default()
     };

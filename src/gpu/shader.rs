@@ -21,8 +21,9 @@ pub fn assemble(shared: &[&str], kernel: &str) -> String {
 }
 
 /// Parse `source` with naga's WGSL front end and validate it with every validation flag and
-/// the capabilities wgpu grants a device opened without optional features
-/// (`Capabilities::default()`: what hevx's [`crate::gpu::gpu_context`] requests).
+/// the capabilities wgpu grants a device opened with subgroup operations, the one optional
+/// feature hevx's [`crate::gpu::gpu_context`] requests (`Capabilities::default()` and
+/// `SUBGROUP`, in compute shaders).
 ///
 /// # Errors
 /// naga's diagnostic, rendered against `source` with `name` as the file name (line, column and
@@ -32,8 +33,10 @@ pub fn validate_wgsl(source: &str, name: &str) -> Result<naga::Module, String> {
         .map_err(|e| e.emit_to_string_with_path(source, name))?;
     naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::default(),
+        naga::valid::Capabilities::default() | naga::valid::Capabilities::SUBGROUP,
     )
+    .subgroup_stages(naga::valid::ShaderStages::COMPUTE)
+    .subgroup_operations(naga::valid::SubgroupOperationSet::all())
     .validate(&module)
     .map_err(|e| e.emit_to_string_with_path(source, name))?;
     Ok(module)
