@@ -166,8 +166,12 @@ fn candidate_front(base: u32, m: u32) -> vec2<u32> {
     var head: array<vec2<f32>, MAX_RUNS>;
     // Runs: a new one wherever the power falls.
     var n_runs = 0u;
+    var prev = INF;
     for (var s = 0u; s < m; s++) {
-        if s == 0u || table[base + s].y < table[base + s - 1u].y {
+        let e = table[base + s];
+        let fall = e.y < prev;
+        prev = e.y;
+        if s == 0u || fall {
             if n_runs == MAX_RUNS {
                 return vec2<u32>(0u, 0u);
             }
@@ -175,7 +179,7 @@ fn candidate_front(base: u32, m: u32) -> vec2<u32> {
                 stop[n_runs - 1u] = s;
             }
             pos[n_runs] = s;
-            head[n_runs] = table[base + s];
+            head[n_runs] = e;
             n_runs++;
         }
     }
@@ -190,6 +194,7 @@ fn candidate_front(base: u32, m: u32) -> vec2<u32> {
     var fr = Front(base + params.n_slots, 0u, 0u, true);
     var f_min = INF;
     var g = vec2<f32>(INF, INF);
+    var tail = false;
     for (var o = 0u; o <= m; o++) {
         var best = 0u;
         var key = vec2<f32>(INF, INF);
@@ -206,12 +211,7 @@ fn candidate_front(base: u32, m: u32) -> vec2<u32> {
             fr = candidate_front_put(fr, g, f_min);
             f_min = min(f_min, g.x);
             if f_min <= 0.0 {
-                for (var s = 0u; s < m; s++) {
-                    let e = table[base + s];
-                    if e.x < FRONT_TIE_BAND_KG_S && e.y > g.y {
-                        fr = candidate_front_put(fr, e, 0.0);
-                    }
-                }
+                tail = true;
                 break;
             }
             g = vec2<f32>(INF, INF);
@@ -228,6 +228,16 @@ fn candidate_front(base: u32, m: u32) -> vec2<u32> {
             head[best] = table[base + p];
         } else {
             head[best] = vec2<f32>(INF, INF);
+        }
+    }
+    // Once the staircase reaches no fuel (at power g.y), outside the merge so that the
+    // invocations of a SIMD vector scan together.
+    if tail {
+        for (var s = 0u; s < m; s++) {
+            let e = table[base + s];
+            if e.x < FRONT_TIE_BAND_KG_S && e.y > g.y {
+                fr = candidate_front_put(fr, e, 0.0);
+            }
         }
     }
     if !fr.ok {

@@ -174,6 +174,7 @@ pub fn candidate_front(packed: &[[f32; 2]], front: &mut [[f32; 2]]) -> (usize, u
     let (mut strict, mut near, mut ok) = (0, 0, true);
     let mut f_min = f32::INFINITY;
     let mut g = inf;
+    let mut tail = false;
     for o in 0..=m {
         let mut best = 0;
         let mut key = inf;
@@ -190,11 +191,7 @@ pub fn candidate_front(packed: &[[f32; 2]], front: &mut [[f32; 2]]) -> (usize, u
             ok &= candidate_front_put(front, &mut strict, &mut near, g, f_min);
             f_min = f_min.min(g[0]);
             if f_min <= 0.0 {
-                for e in packed {
-                    if e[0] < FRONT_TIE_BAND_KG_S && e[1] > g[1] {
-                        ok &= candidate_front_put(front, &mut strict, &mut near, *e, 0.0);
-                    }
-                }
+                tail = true;
                 break;
             }
             g = inf;
@@ -211,6 +208,15 @@ pub fn candidate_front(packed: &[[f32; 2]], front: &mut [[f32; 2]]) -> (usize, u
         } else {
             inf
         };
+    }
+    // Once the staircase reaches no fuel (at power g[1]); the kernel scans after the merge so
+    // that the invocations of a SIMD vector scan together.
+    if tail {
+        for e in packed {
+            if e[0] < FRONT_TIE_BAND_KG_S && e[1] > g[1] {
+                ok &= candidate_front_put(front, &mut strict, &mut near, *e, 0.0);
+            }
+        }
     }
     if ok {
         (strict, near)
