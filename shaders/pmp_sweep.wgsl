@@ -229,9 +229,20 @@ fn main(
         if k >= params.step_end || stuck >= 0 {
             break;
         }
-        let dt = steps[k].dt_s;
         let row = probe.design * params.n_steps + k;
-        let info = step_info[row];
+        // Values every lane needs are read by one and broadcast (a software adapter reads a
+        // storage buffer lane by lane).
+        var dt = 0.0;
+        var info = vec4<f32>(0.0);
+        var lo = vec2<f32>(0.0);
+        if lane == 0u {
+            dt = steps[k].dt_s;
+            info = step_info[row];
+            lo = table[row * (params.n_slots + params.front_capacity) + params.n_slots];
+        }
+        dt = subgroupBroadcastFirst(dt);
+        info = subgroupBroadcastFirst(info);
+        lo = subgroupBroadcastFirst(lo);
         let u = battery_ocv(d, soc);
         let r = battery_resistance(d, soc);
         // Every admissible candidate, the front's staircase, or the staircase and the
@@ -242,7 +253,7 @@ fn main(
         var gap = 0u;
         let n_strict = u32(info.z);
         if n_strict > 0u {
-            let use_front = pmp_front_use(d, soc, lambda, u, r, dt, table[at + params.n_slots], probe);
+            let use_front = pmp_front_use(d, soc, lambda, u, r, dt, lo, probe);
             if use_front > 0u {
                 at += params.n_slots;
                 n = n_strict;
@@ -287,7 +298,11 @@ fn main(
             }
             best = pmp_tie_reduce(t, w.up).best;
         }
-        let c = table[pmp_entry(at, best, n1, gap)];
+        var c = vec2<f32>(0.0);
+        if lane == 0u {
+            c = table[pmp_entry(at, best, n1, gap)];
+        }
+        c = subgroupBroadcastFirst(c);
         fuel += c.x * dt;
         energy += c.y * dt;
         lambda += dt * pmp_costate_rate(d, soc, lambda, c.y);
