@@ -69,8 +69,13 @@ pub struct Shooter {
 
 /// Widest band of ε-minimisers the tie phase tries, kg/s.
 pub const MAX_TIE_BAND_KG_S: f64 = 1e-6;
-/// Tie-SOC bisections per band.
-const TIE_STEPS_PER_BAND: u32 = 24;
+/// Tie-SOC bisections per band: the tie SOC to 2⁻¹² of its unit range (2.4e-4), finer than
+/// the charge-sustaining tolerance; on the bench workload a band that helps at all meets the
+/// tolerance within 8.
+const TIE_STEPS_PER_BAND: u32 = 12;
+/// Width of the bracket, relative to the guess, below which f is taken to jump across it:
+/// eight f32 ulps of λ0, about the finest a GPU probe (λ0 in f32) resolves.
+const JUMP_WIDTH: f64 = 1e-6;
 
 impl Shooter {
     /// A shooting toward `target` starting from `guess` (see `pmp_lambda_guess`).
@@ -132,7 +137,7 @@ impl Shooter {
                     self.finish_bracket(lo, hi);
                     return None;
                 }
-                if (hi - lo).abs() <= 1e-10 * self.scale {
+                if (hi - lo).abs() <= JUMP_WIDTH * self.scale {
                     let lambda_star = if f_lo.abs() < f_hi.abs() { lo } else { hi };
                     self.phase = Phase::Tie {
                         lambda_star,
