@@ -19,9 +19,9 @@
 // any SOC. Then, from the end of the front's room down, the candidates within
 // FRONT_TIE_BAND_KG_S of fuel of the staircase: with it, all that can tie with the least H
 // within that band. Typically ~70 and ~20 of ~370 candidates. The packed candidates fall
-// into runs of rising power (about one a ratio); the front comes out of merging the runs. A
-// staircase of length 0 (more than front_capacity, more runs or merge work than one
-// invocation may loop) means "search every admissible candidate".
+// into runs of rising power (about one a ratio), noted as they are packed; the front comes out
+// of merging the runs. A staircase of length 0 (more than front_capacity, more runs or merge
+// work than one invocation may loop) means "search every admissible candidate".
 
 @group(0) @binding(0) var<uniform> params: SweepParamsGpu;
 @group(0) @binding(1) var<storage, read> designs: array<DesignGpu>;
@@ -37,13 +37,30 @@ const MAX_RUNS: u32 = 64u;
 // src/cpu/candidate_table.rs.
 const MAX_MERGE_LOOPS: u32 = 40000u;
 
-// Where the candidates of one step go and what has been written so far.
+// Most packed candidates of less fuel than FRONT_TIE_BAND_KG_S (engine off) a step keeps the
+// places of for the front's last pass; with more it scans every packed candidate.
+const TAIL_MAX: u32 = 32u;
+
+// What packing the candidates of a step notes for building its front, so that it need not read
+// them back to find them: where each run of rising power starts and its first candidate, and
+// where the candidates of less fuel than FRONT_TIE_BAND_KG_S are (llvmpipe reads a storage
+// buffer lane by lane, so reads are what a front costs).
+var<private> run_at: array<u32, MAX_RUNS>;
+var<private> run_first: array<vec2<f32>, MAX_RUNS>;
+var<private> tail_at: array<u32, TAIL_MAX>;
+
+// Where the candidates of one step go and what has been written so far: with packing, the
+// runs (n_runs, up to MAX_RUNS of them noted) and the candidates of less fuel than the band
+// (n_tail, up to TAIL_MAX noted) among them, and the power of the last.
 struct Tally {
     base: u32,
     pack: bool,
     limit: f32,
     best_unmet: f32,
     count: u32,
+    n_runs: u32,
+    n_tail: u32,
+    last_power: f32,
 }
 
 // Writes candidate `slot` if it is admissible and leaves at most `limit` unmet — packed, or
@@ -53,11 +70,27 @@ fn candidate_table_put(tally: Tally, slot: u32, c: StepCost) -> Tally {
     if c.feasible {
         t.best_unmet = min(t.best_unmet, c.torque_unmet);
         if c.torque_unmet <= t.limit {
+            let e = vec2<f32>(c.fuel_rate, c.power_battery);
             var at = t.base + slot;
             if t.pack {
                 at = t.base + t.count;
+                // A new run wherever the power falls.
+                if t.count == 0u || e.y < t.last_power {
+                    if t.n_runs < MAX_RUNS {
+                        run_at[t.n_runs] = t.count;
+                        run_first[t.n_runs] = e;
+                    }
+                    t.n_runs += 1u;
+                }
+                t.last_power = e.y;
+                if e.x < FRONT_TIE_BAND_KG_S {
+                    if t.n_tail < TAIL_MAX {
+                        tail_at[t.n_tail] = t.count;
+                    }
+                    t.n_tail += 1u;
+                }
             }
-            table[at] = vec2<f32>(c.fuel_rate, c.power_battery);
+            table[at] = e;
             t.count += 1u;
         }
     }
@@ -73,7 +106,7 @@ fn candidate_table_fill(base: u32, d: DesignGpu, dm: Demand, key_off: bool, limi
         }
     }
     let p_max = d.bat_power_max_w;
-    var t = Tally(base, pack, limit, INF, 0u);
+    var t = Tally(base, pack, limit, INF, 0u, 0u, 0u, 0.0);
     if key_off {
         let dec = Decision(d.cvt_ratio_max, false, 0.0, false, false);
         return candidate_table_put(t, 0u, vehicle_step_within(d, dm, 1.0, dec, -p_max, p_max));
@@ -158,35 +191,26 @@ fn candidate_front_put(fr: Front, g: vec2<f32>, f_min: f32) -> Front {
     return o;
 }
 
-// The front of the `m` packed candidates at `base`, written from base + n_slots; returns
-// (staircase, within the band), (0, 0) where it is not built (see the head of this file).
-fn candidate_front(base: u32, m: u32) -> vec2<u32> {
+// The front of the `m` packed candidates at `base` (`t`: their tally), written from
+// base + n_slots; returns (staircase, within the band), (0, 0) where it is not built (see the
+// head of this file).
+fn candidate_front(base: u32, m: u32, t: Tally) -> vec2<u32> {
+    let n_runs = t.n_runs;
+    if n_runs == 0u || n_runs > MAX_RUNS || 3u * m + m * n_runs > MAX_MERGE_LOOPS {
+        return vec2<u32>(0u, 0u);
+    }
+    // Each run's next candidate and where it stops.
     var stop: array<u32, MAX_RUNS>;
     var pos: array<u32, MAX_RUNS>;
     var head: array<vec2<f32>, MAX_RUNS>;
-    // Runs: a new one wherever the power falls.
-    var n_runs = 0u;
-    var prev = INF;
-    for (var s = 0u; s < m; s++) {
-        let e = table[base + s];
-        let fall = e.y < prev;
-        prev = e.y;
-        if s == 0u || fall {
-            if n_runs == MAX_RUNS {
-                return vec2<u32>(0u, 0u);
-            }
-            if n_runs > 0u {
-                stop[n_runs - 1u] = s;
-            }
-            pos[n_runs] = s;
-            head[n_runs] = e;
-            n_runs++;
+    for (var r = 0u; r < n_runs; r++) {
+        pos[r] = run_at[r];
+        head[r] = run_first[r];
+        stop[r] = m;
+        if r + 1u < n_runs {
+            stop[r] = run_at[r + 1u];
         }
     }
-    if n_runs == 0u || 3u * m + m * n_runs > MAX_MERGE_LOOPS {
-        return vec2<u32>(0u, 0u);
-    }
-    stop[n_runs - 1u] = m;
     // Merge by rising power, a power at a time (its least fuel `g`): on the staircase when it
     // has less fuel than all of less power, within the band when less than that plus
     // FRONT_TIE_BAND_KG_S. Once the staircase reaches no fuel only candidates of more power
@@ -231,12 +255,22 @@ fn candidate_front(base: u32, m: u32) -> vec2<u32> {
         }
     }
     // Once the staircase reaches no fuel (at power g.y), outside the merge so that the
-    // invocations of a SIMD vector scan together.
+    // invocations of a SIMD vector scan together: the packed candidates of less fuel than the
+    // band, in order, from their noted places (or all of them, if there were too many).
     if tail {
-        for (var s = 0u; s < m; s++) {
-            let e = table[base + s];
-            if e.x < FRONT_TIE_BAND_KG_S && e.y > g.y {
-                fr = candidate_front_put(fr, e, 0.0);
+        if t.n_tail <= TAIL_MAX {
+            for (var i = 0u; i < t.n_tail; i++) {
+                let e = table[base + tail_at[i]];
+                if e.y > g.y {
+                    fr = candidate_front_put(fr, e, 0.0);
+                }
+            }
+        } else {
+            for (var s = 0u; s < m; s++) {
+                let e = table[base + s];
+                if e.x < FRONT_TIE_BAND_KG_S && e.y > g.y {
+                    fr = candidate_front_put(fr, e, 0.0);
+                }
             }
         }
     }
@@ -276,7 +310,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     var front = vec2<u32>(0u, 0u);
     if params.build_front != 0u {
-        front = candidate_front(base, t.count);
+        front = candidate_front(base, t.count, t);
     }
     step_info[row] = vec4<f32>(unmet, f32(t.count), f32(front.x), f32(front.y));
 }

@@ -149,7 +149,9 @@ fn candidate_front_put(
 /// it, all that can tie with the least H within that band. The packed candidates fall into
 /// runs of rising (or equal) power, which are merged a power at a time; once the staircase
 /// reaches no fuel only candidates of more power and less fuel than the band can follow, and
-/// one pass adds them.
+/// one pass adds them. (The kernel notes where the runs start and where the candidates of
+/// less fuel than the band are as it packs them, instead of reading them back; the front is
+/// the same, as `tests/gpu_parity.rs` checks against this function.)
 pub fn candidate_front(packed: &[[f32; 2]], front: &mut [[f32; 2]]) -> (usize, usize) {
     let m = packed.len();
     let (mut stop, mut pos, mut head) = (Vec::new(), Vec::new(), Vec::new());
