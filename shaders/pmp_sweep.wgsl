@@ -202,19 +202,21 @@ fn pmp_step_loops(n: u32, ties: bool, lanes: u32) -> u32 {
 
 // One subgroup per probe: its lanes search a step's entries side by side (lane l takes
 // entries l, l + lanes, …) and agree on the candidate, so they march in step. Which
-// workgroup and subgroup: probe (workgroup · subgroups a workgroup + subgroup).
+// workgroup and subgroup: probe (workgroup · subgroups a workgroup + subgroup). The lanes
+// are the subgroup's invocations of this workgroup, counted: a subgroup may be wider than
+// the workgroup (32 on most GPUs against 8 here), and then holds only its 8.
 @compute @workgroup_size(8)
 fn main(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_subgroups) n_sub: u32,
     @builtin(subgroup_id) sub: u32,
-    @builtin(subgroup_invocation_id) lane: u32,
-    @builtin(subgroup_size) lanes: u32,
 ) {
     let pi = (wg.x + wg.y * params.row_stride) * n_sub + sub;
     if pi >= params.n_probes {
         return;
     }
+    let lane = subgroupExclusiveAdd(1u);
+    let lanes = subgroupAdd(1u);
     let probe = probes[pi];
     let d = designs[probe.design];
     let st0 = states[pi];

@@ -101,6 +101,12 @@ impl SweepStats {
 
 impl GpuSweep {
     pub fn new(ctx: GpuContext) -> Result<GpuSweep> {
+        GpuSweep::with_march_source(ctx, &kernel_source("pmp_sweep"))
+    }
+
+    /// The pipelines with `pmp_sweep` built from `source` (the assembled WGSL) instead: for
+    /// testing variants of the march kernel, such as a workgroup narrower than the subgroup.
+    pub fn with_march_source(ctx: GpuContext, source: &str) -> Result<GpuSweep> {
         use Binding::*;
         if !ctx.device.features().contains(wgpu::Features::SUBGROUP) {
             return Err(HevxError::Invalid(format!(
@@ -119,7 +125,7 @@ impl GpuSweep {
         let sweep_kernel = ComputeKernel::new(
             &ctx,
             "pmp_sweep",
-            &kernel_source("pmp_sweep"),
+            source,
             "main",
             &[
                 Uniform,
@@ -157,13 +163,13 @@ impl GpuSweep {
         }
     }
 
-    /// The fewest and most lanes a subgroup of the adapter has.
+    /// The fewest and most lanes that march one probe: a subgroup of the adapter, or the
+    /// workgroup where the subgroup is wider.
     pub fn lanes(&self) -> (u32, u32) {
         let i = &self.ctx.info;
-        (
-            i.subgroup_min_size.max(1),
-            i.subgroup_max_size.max(i.subgroup_min_size).max(1),
-        )
+        let lo = i.subgroup_min_size.max(1);
+        let hi = i.subgroup_max_size.max(lo);
+        (lo.min(SWEEP_WORKGROUP), hi.min(SWEEP_WORKGROUP))
     }
 
     /// Where the time of the evaluations so far went.
@@ -510,7 +516,8 @@ impl GpuSweep {
                 "{n_slots} candidate slots a step exceed what one GPU invocation may loop over (ratios × torques too large)"
             )));
         }
-        // A workgroup marches as many probes as it has subgroups: one at least.
+        // A workgroup marches as many probes as it has subgroups: one at least (`max_lanes` is
+        // at most the workgroup).
         let per_group = SWEEP_WORKGROUP.div_ceil(max_lanes);
         let wg =
             workgroups_for(ctx, (probes.len() as u32).div_ceil(per_group), 1).map_err(gpu_err)?;

@@ -208,6 +208,26 @@ fn candidate_front_kernel_matches_its_twin() {
 #[test]
 fn pmp_sweep_kernel_matches_its_twin() {
     let Some(g) = sweep() else { return };
+    march_matches_the_twin(&g);
+}
+
+/// The same with the march kernel's workgroup narrower than a subgroup (4 invocations; 8 lanes
+/// on lavapipe, 32 on most GPUs against the kernel's 8): the lanes are the subgroup's
+/// invocations of the workgroup, not the subgroup's width (counting the width skipped
+/// entries, which this test caught).
+#[test]
+fn pmp_sweep_kernel_matches_its_twin_in_a_workgroup_narrower_than_a_subgroup() {
+    let Some(ctx) = hevx::gpu::test_context() else {
+        return;
+    };
+    let source = kernel_source("pmp_sweep");
+    let narrow = source.replace("@workgroup_size(8)", "@workgroup_size(4)");
+    assert_ne!(narrow, source, "the kernel's workgroup size is 8");
+    let g = GpuSweep::with_march_source(ctx, &narrow).expect("pipelines build");
+    march_matches_the_twin(&g);
+}
+
+fn march_matches_the_twin(g: &GpuSweep) {
     let opt = OptimalParams::default();
     let designs = hevx::evaluate::random_designs(4, 9, &Default::default());
     let c = cycle::built_in("udds").unwrap();
