@@ -54,12 +54,13 @@ pub fn adapters(json: bool) -> Result<()> {
         "type",
         "driver",
         "compute",
+        "subgroup lanes",
         "max binding",
         "max buffer",
         "max groups/dim",
         "max invocations/group",
     ];
-    let rows: Vec<[String; 9]> = listing
+    let rows: Vec<[String; 10]> = listing
         .adapters
         .iter()
         .map(|a| {
@@ -69,6 +70,11 @@ pub fn adapters(json: bool) -> Result<()> {
                 a.device_type.clone(),
                 format!("{} {}", a.driver, a.driver_info).trim().to_string(),
                 if a.compute_shaders { "yes" } else { "no" }.to_string(),
+                match a.subgroup_lanes {
+                    Some([lo, hi]) if lo == hi => lo.to_string(),
+                    Some([lo, hi]) => format!("{lo}-{hi}"),
+                    None => "none".to_string(),
+                },
                 mib(a.limits.max_storage_buffer_binding_size),
                 mib(a.limits.max_buffer_size),
                 a.limits.max_compute_workgroups_per_dimension.to_string(),

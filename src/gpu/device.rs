@@ -229,6 +229,9 @@ pub struct AdapterReport {
     pub device: u32,
     /// Whether the adapter runs compute shaders (hevx can use it).
     pub compute_shaders: bool,
+    /// The fewest and most lanes of a subgroup, where the adapter has subgroup operations
+    /// (wgpu's `subgroups` feature, which the PMP march needs); `null` where it has none.
+    pub subgroup_lanes: Option<[u32; 2]>,
     /// The adapter's key limits.
     pub limits: KeyLimits,
 }
@@ -340,6 +343,10 @@ fn report(adapter: &wgpu::Adapter) -> AdapterReport {
         vendor: c.info.vendor,
         device: c.info.device,
         compute_shaders: c.compute,
+        subgroup_lanes: adapter
+            .features()
+            .contains(wgpu::Features::SUBGROUP)
+            .then_some([c.info.subgroup_min_size, c.info.subgroup_max_size]),
         limits: KeyLimits::of(&adapter.limits()),
     }
 }
