@@ -232,6 +232,7 @@ fn main(
             break;
         }
         let row = probe.design * params.n_steps + k;
+        let region = row * (params.n_slots + params.front_capacity);
         // Values every lane needs are read by one and broadcast (a software adapter reads a
         // storage buffer lane by lane).
         var dt = 0.0;
@@ -240,7 +241,7 @@ fn main(
         if lane == 0u {
             dt = steps[k].dt_s;
             info = step_info[row];
-            lo = table[row * (params.n_slots + params.front_capacity) + params.n_slots];
+            lo = table[region + params.n_slots];
         }
         dt = subgroupBroadcastFirst(dt);
         info = subgroupBroadcastFirst(info);
@@ -249,7 +250,7 @@ fn main(
         let r = battery_resistance(d, soc);
         // Every admissible candidate, the front's staircase, or the staircase and the
         // candidates within the band (which lie `gap` entries on, at the end of its room).
-        var at = row * (params.n_slots + params.front_capacity);
+        var at = region;
         var n = u32(info.y);
         var n1 = n;
         var gap = 0u;

@@ -513,7 +513,7 @@ impl GpuSweep {
         let (min_lanes, max_lanes) = self.lanes();
         if pmp_step_loops(n_slots, true, min_lanes) > self.loop_budget() {
             return Err(HevxError::Invalid(format!(
-                "{n_slots} candidate slots a step exceed what one GPU invocation may loop over (ratios × torques too large)"
+                "{n_slots} candidate slots a step exceed what one GPU probe may loop over in a dispatch (ratios × torques too large)"
             )));
         }
         // A workgroup marches as many probes as it has subgroups: one at least (`max_lanes` is

@@ -191,8 +191,9 @@ pub struct SweepParamsGpu {
     /// Invocations per row of workgroups (x extent × workgroup size), for 2-D dispatches;
     /// `pmp_sweep`, whose subgroups march the probes, takes workgroups per row.
     pub row_stride: u32,
-    /// Loop iterations one invocation of `pmp_sweep` may run (see [`LOOP_BUDGET`]): a probe
-    /// stops before a step that would exceed it and carries on in the next dispatch.
+    /// Loop iterations one probe (a subgroup) of `pmp_sweep` may run in a dispatch (see
+    /// [`LOOP_BUDGET`]): it stops before a step that would exceed them and carries on in the
+    /// next dispatch.
     pub loop_budget: u32,
     pub gamma_high_kg_s: f32,
     pub gamma_low_kg_s: f32,

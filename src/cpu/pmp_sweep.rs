@@ -278,6 +278,13 @@ pub fn pmp_sweep_probe(
     let mut stuck = state.stuck_step;
     let mut k = state.next_step as usize;
     let mut used = 0u32;
+    // The lanes' partial results, reused from step to step.
+    let nl = lanes.max(1) as usize;
+    let (mut win, mut any, mut tied) = (
+        Vec::with_capacity(nl),
+        Vec::with_capacity(nl),
+        Vec::with_capacity(nl),
+    );
     while k < params.step_end as usize && stuck < 0 {
         let dt = steps[k].dt_s;
         let row_index = probe.design as usize * n_steps + k;
@@ -306,7 +313,6 @@ pub fn pmp_sweep_probe(
         if used + pmp_step_loops(n as u32, true, lanes) > params.loop_budget {
             break;
         }
-        let nl = lanes.max(1) as usize;
         let entry = |s: usize| table[pmp_entry(at, s, n1, gap)];
         // Pass 1: least H within the window (and its argmin), and over all as the fallback.
         let none = PmpLeast2 {
@@ -314,24 +320,25 @@ pub fn pmp_sweep_probe(
             h2: f32::INFINITY,
             arg: 0,
         };
-        let part: Vec<PmpLeast> = (0..nl)
-            .map(|l| {
-                let mut a = PmpLeast {
-                    win: none,
-                    any: none,
-                };
-                for s in (l..n).step_by(nl) {
-                    a = pmp_least_fold(a, d, entry(s), s, u, r, soc, lambda, dt);
-                }
-                a
-            })
-            .collect();
-        let win = pmp_least2_reduce(&part.iter().map(|a| a.win).collect::<Vec<_>>());
-        let use_window = win.h < f32::INFINITY;
+        win.clear();
+        any.clear();
+        for l in 0..nl {
+            let mut a = PmpLeast {
+                win: none,
+                any: none,
+            };
+            for s in (l..n).step_by(nl) {
+                a = pmp_least_fold(a, d, entry(s), s, u, r, soc, lambda, dt);
+            }
+            win.push(a.win);
+            any.push(a.any);
+        }
+        let least_win = pmp_least2_reduce(&win);
+        let use_window = least_win.h < f32::INFINITY;
         let least = if use_window {
-            win
+            least_win
         } else {
-            pmp_least2_reduce(&part.iter().map(|a| a.any).collect::<Vec<_>>())
+            pmp_least2_reduce(&any)
         };
         let (h_min, h2, mut best) = (least.h, least.h2, least.arg);
         if h_min == f32::INFINITY {
@@ -357,16 +364,15 @@ pub fn pmp_sweep_probe(
                 rate: 0.0,
                 found: false,
             };
-            let part: Vec<PmpTie> = (0..nl)
-                .map(|l| {
-                    let mut t = t;
-                    for s in (l..n).step_by(nl) {
-                        t = pmp_tie_fold(t, d, entry(s), s, u, r, &w);
-                    }
-                    t
-                })
-                .collect();
-            best = pmp_tie_reduce(&part, t, w.up).best;
+            tied.clear();
+            for l in 0..nl {
+                let mut tl = t;
+                for s in (l..n).step_by(nl) {
+                    tl = pmp_tie_fold(tl, d, entry(s), s, u, r, &w);
+                }
+                tied.push(tl);
+            }
+            best = pmp_tie_reduce(&tied, t, w.up).best;
         }
         let c = entry(best);
         fuel += c[0] * dt;
