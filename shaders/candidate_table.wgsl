@@ -3,7 +3,10 @@
 // (fuel rate kg/s, battery power W) per admissible candidate into the step's region of
 // n_slots + front_capacity entries, and (the wheel torque no candidate can deliver N·m, the
 // admissible candidates, the front's staircase, the front's candidates within the band) to
-// step_info.
+// step_info (.w: within the band + STEP_INFO_HULL_UNIT · the hull's candidates); and what
+// pmp_sweep needs of the step before its search, MARCH_INFO_WORDS words to march_info, so
+// that a probe's lanes read it with a load each (dt s, admissible candidates, staircase,
+// step_info.w, the staircase's least power W, its most power's fuel kg/s and power W, 0).
 //
 // Without params.build_front every candidate keeps its slot — n_ratios engine-off candidates,
 // then per ratio n_torques engine torques over [0, T_max] and the engine-alone torque — and a
@@ -22,12 +25,23 @@
 // into runs of rising power (about one a ratio), noted as they are packed; the front comes out
 // of merging the runs. A staircase of length 0 (more than front_capacity, more runs or merge
 // work than one invocation may loop) means "search every admissible candidate".
+//
+// Right after the staircase, its hull: the staircase candidates that lie on, or less than
+// HULL_KEEP_KG_S above, its lower convex hull in the plane of (g, fuel), g = 2P/(1 + √(1 − 4κP))
+// the voltage times the current of a pack drawing P at κ = R/U², here the highest over SOC
+// [0, 1] (candidate_hull_kappa). dSOC/dt is −g at the pack's own κ(SOC) ≤ κ, over U·Q,
+// and H = fuel + λ·dSOC/dt is linear in (g_κ(SOC), fuel); a candidate above the chord of two
+// others by d at κ is above it by at least d at any κ' ≤ κ (g_κ' is a concave function of g_κ
+// there), so its H is at least d above the least H of any λ ≤ 0 at any SOC in [0, 1]. So the
+// hull holds the least H and every candidate tied within HULL_KEEP_KG_S of it: typically ~14 of
+// a staircase of ~100 (none where it exceeds HULL_MAX or the room).
 
 @group(0) @binding(0) var<uniform> params: SweepParamsGpu;
 @group(0) @binding(1) var<storage, read> designs: array<DesignGpu>;
 @group(0) @binding(2) var<storage, read> steps: array<StepGpu>;
 @group(0) @binding(3) var<storage, read_write> table: array<vec2<f32>>;
 @group(0) @binding(4) var<storage, read_write> step_info: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> march_info: array<vec4<f32>>;
 
 // Most runs of rising power a step's candidates may fall into for a front to be built.
 // Mirrors MAX_RUNS in src/cpu/candidate_table.rs.
@@ -36,6 +50,9 @@ const MAX_RUNS: u32 = 64u;
 // invocation's loops after 65 535 iterations in all. Mirrors MAX_MERGE_LOOPS in
 // src/cpu/candidate_table.rs.
 const MAX_MERGE_LOOPS: u32 = 40000u;
+
+// Most candidates of a step's hull. Mirrors HULL_MAX in src/layout.rs.
+const HULL_MAX: u32 = 64u;
 
 // Most packed candidates of less fuel than FRONT_TIE_BAND_KG_S (engine off) a step keeps the
 // places of for the front's last pass; with more it scans every packed candidate.
@@ -48,6 +65,8 @@ const TAIL_MAX: u32 = 32u;
 var<private> run_at: array<u32, MAX_RUNS>;
 var<private> run_first: array<vec2<f32>, MAX_RUNS>;
 var<private> tail_at: array<u32, TAIL_MAX>;
+// The hull of the staircase so far (g, fuel, power), a stack.
+var<private> hull: array<vec3<f32>, HULL_MAX>;
 
 // Where the candidates of one step go and what has been written so far: with packing, the
 // runs (n_runs, up to MAX_RUNS of them noted) and the candidates of less fuel than the band
@@ -160,13 +179,61 @@ fn candidate_front_less(a: vec2<f32>, b: vec2<f32>) -> bool {
     return a.y < b.y || (a.y == b.y && a.x < b.x);
 }
 
+// κ = R/U² of the pack at its highest resistance and lowest voltage over SOC [0, 1], 1/W:
+// the hull's current g_κ(P) is a convex function of the current at any SOC there.
+fn candidate_hull_kappa(d: DesignGpu) -> f32 {
+    let u = d.bat_ocv_full_v - max(d.bat_ocv_slope_v, 0.0);
+    let r = d.bat_resistance_full_ohm + max(d.bat_resistance_slope_ohm, 0.0);
+    return r / (u * u);
+}
+
 // Where the front's entries go: the staircase from base + n_slots up, the candidates within
-// the band of it from the end of the front's room down.
+// the band of it from the end of the front's room down; the hull of the staircase so far
+// (n_hull on the stack `hull`, none if it overflowed or a power lay beyond the voltage limit).
 struct Front {
     out: u32,
     strict: u32,
     near: u32,
     ok: bool,
+    kappa: f32,
+    n_hull: u32,
+    hull_ok: bool,
+    // The staircase's least power and its last (most power) candidate.
+    lo_power: f32,
+    hi: vec2<f32>,
+}
+
+// Pushes staircase candidate `g` (fuel, power) onto the hull, first dropping the candidates
+// that lie more than HULL_KEEP_KG_S above the chord from the one below them to it.
+fn candidate_hull_push(fr: Front, g: vec2<f32>) -> Front {
+    var o = fr;
+    let x = 1.0 - 4.0 * o.kappa * g.y;
+    if x <= 0.0 {
+        o.hull_ok = false;
+    }
+    if !o.hull_ok {
+        return o;
+    }
+    let q = vec3<f32>(2.0 * g.y / (1.0 + sqrt(x)), g.x, g.y);
+    loop {
+        if o.n_hull < 2u {
+            break;
+        }
+        let a = hull[o.n_hull - 2u];
+        let b = hull[o.n_hull - 1u];
+        let chord = a.y + (q.y - a.y) * ((b.x - a.x) / (q.x - a.x));
+        if !(b.y - chord > HULL_KEEP_KG_S) {
+            break;
+        }
+        o.n_hull -= 1u;
+    }
+    if o.n_hull == HULL_MAX {
+        o.hull_ok = false;
+        return o;
+    }
+    hull[o.n_hull] = q;
+    o.n_hull += 1u;
+    return o;
 }
 
 // Adds the least-fuel candidate `g` of one power to the front, judged against `f_min`, the
@@ -186,18 +253,31 @@ fn candidate_front_put(fr: Front, g: vec2<f32>, f_min: f32) -> Front {
         table[o.out + params.front_capacity - o.near] = g;
     } else {
         table[o.out + o.strict] = g;
+        if o.strict == 0u {
+            o.lo_power = g.y;
+        }
+        o.hi = g;
         o.strict += 1u;
+        o = candidate_hull_push(o, g);
     }
     return o;
 }
 
+// What candidate_front returns: its staircase, within the band and hull candidates (zeros
+// where it is not built), the staircase's least power and its most power candidate.
+struct FrontBuilt {
+    n: vec3<u32>,
+    lo_power: f32,
+    hi: vec2<f32>,
+}
+
 // The front of the `m` packed candidates at `base` (`t`: their tally), written from
-// base + n_slots; returns (staircase, within the band), (0, 0) where it is not built (see the
-// head of this file).
-fn candidate_front(base: u32, m: u32, t: Tally) -> vec2<u32> {
+// base + n_slots, its hull at `kappa` (see the head of this file).
+fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
+    let none = FrontBuilt(vec3<u32>(0u), 0.0, vec2<f32>(0.0));
     let n_runs = t.n_runs;
     if n_runs == 0u || n_runs > MAX_RUNS || 3u * m + m * n_runs > MAX_MERGE_LOOPS {
-        return vec2<u32>(0u, 0u);
+        return none;
     }
     // Each run's next candidate and where it stops.
     var stop: array<u32, MAX_RUNS>;
@@ -215,7 +295,7 @@ fn candidate_front(base: u32, m: u32, t: Tally) -> vec2<u32> {
     // has less fuel than all of less power, within the band when less than that plus
     // FRONT_TIE_BAND_KG_S. Once the staircase reaches no fuel only candidates of more power
     // and less fuel than the band can follow: one pass adds them.
-    var fr = Front(base + params.n_slots, 0u, 0u, true);
+    var fr = Front(base + params.n_slots, 0u, 0u, true, kappa, 0u, true, 0.0, vec2<f32>(0.0));
     var f_min = INF;
     var g = vec2<f32>(INF, INF);
     var tail = false;
@@ -275,9 +355,17 @@ fn candidate_front(base: u32, m: u32, t: Tally) -> vec2<u32> {
         }
     }
     if !fr.ok {
-        return vec2<u32>(0u, 0u);
+        return none;
     }
-    return vec2<u32>(fr.strict, fr.near);
+    // The hull right after the staircase, where it was built and fits.
+    var n_hull = 0u;
+    if fr.hull_ok && fr.strict + fr.near + fr.n_hull <= params.front_capacity {
+        n_hull = fr.n_hull;
+        for (var i = 0u; i < n_hull; i++) {
+            table[fr.out + fr.strict + i] = hull[i].yz;
+        }
+    }
+    return FrontBuilt(vec3<u32>(fr.strict, fr.near, n_hull), fr.lo_power, fr.hi);
 }
 
 @compute @workgroup_size(64)
@@ -308,9 +396,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if best_unmet >= INF {
         unmet = max(dm.torque_wheel, 0.0);
     }
-    var front = vec2<u32>(0u, 0u);
+    var front = FrontBuilt(vec3<u32>(0u), 0.0, vec2<f32>(0.0));
     if params.build_front != 0u {
-        front = candidate_front(base, t.count, t);
+        front = candidate_front(base, t.count, t, candidate_hull_kappa(d));
     }
-    step_info[row] = vec4<f32>(unmet, f32(t.count), f32(front.x), f32(front.y));
+    let info = vec3<f32>(f32(t.count), f32(front.n.x), f32(front.n.y + STEP_INFO_HULL_UNIT * front.n.z));
+    step_info[row] = vec4<f32>(unmet, info);
+    march_info[2u * row] = vec4<f32>(s.dt_s, info);
+    march_info[2u * row + 1u] = vec4<f32>(front.lo_power, front.hi, 0.0);
 }

@@ -3,8 +3,9 @@
 // on the least H with subgroup reductions. Marches the probe from its state's
 // next_step toward params.step_end over the candidate front of each step of the design's table
 // (shaders/candidate_table.wgsl: the staircase's step_info.z entries from entry n_slots of the
-// step's region, with the step_info.w within the band at the end of the front's room where ties
-// need them; the step_info.y admissible candidates from its start where the front does not suffice),
+// step's region, with those within the band at the end of the front's room where ties need
+// them, or the staircase's hull right after it where that suffices; the step_info.y admissible
+// candidates from its start where the front does not suffice),
 // stopping before a step that would take its loops past params.loop_budget (llvmpipe silently
 // ends an invocation's loops after 65 535 iterations); the host dispatches again until every
 // probe is through. Each step it applies the candidate of least
@@ -14,11 +15,14 @@
 
 @group(0) @binding(0) var<uniform> params: SweepParamsGpu;
 @group(0) @binding(1) var<storage, read> designs: array<DesignGpu>;
-@group(0) @binding(2) var<storage, read> steps: array<StepGpu>;
-@group(0) @binding(3) var<storage, read> table: array<vec2<f32>>;
-@group(0) @binding(4) var<storage, read> probes: array<ProbeGpu>;
-@group(0) @binding(5) var<storage, read_write> states: array<ProbeStateGpu>;
-@group(0) @binding(6) var<storage, read> step_info: array<vec4<f32>>;
+// The candidate table: (fuel kg/s, battery power W) per entry.
+@group(0) @binding(2) var<storage, read> table: array<vec2<f32>>;
+@group(0) @binding(3) var<storage, read> probes: array<ProbeGpu>;
+@group(0) @binding(4) var<storage, read_write> states: array<ProbeStateGpu>;
+// MARCH_INFO_WORDS words a step (candidate_table.wgsl): dt, admissible candidates, staircase,
+// step_info.w, the staircase's least power, its most power's fuel and power, 0.
+@group(0) @binding(5) var<storage, read> march_info: array<f32>;
+
 
 // dSOC/dt for terminal power p at (U, R), 1/s; ok = false beyond the voltage limit.
 struct SocRate {
@@ -139,13 +143,13 @@ fn pmp_tie_fold(t: PmpTie, d: DesignGpu, e: vec2<f32>, s: u32, u: f32, r: f32, w
 // candidates within it (in one up to PMP_STRICT_TIE_BAND, a candidate off the staircase ties
 // only with one of all but its power and fuel). Otherwise — SOC at its ceiling, λ > 0, or ties
 // toward a lower SOC in a wider band — every admissible candidate is searched.
-fn pmp_front_use(d: DesignGpu, soc: f32, lambda: f32, u: f32, r: f32, dt: f32, lo: vec2<f32>, probe: ProbeGpu) -> u32 {
+fn pmp_front_use(d: DesignGpu, soc: f32, lambda: f32, u: f32, r: f32, dt: f32, lo_power: f32, probe: ProbeGpu) -> u32 {
     // Ties go toward a higher SOC only below the tie SOC (as in pass 2).
     let down = !(soc < probe.tie_soc);
     if lambda > 0.0 || (down && probe.tie_band_kg_s > PMP_FRONT_TIE_BAND) {
         return 0u;
     }
-    let sr = pmp_soc_rate(u, r, d.bat_capacity_c, lo.y);
+    let sr = pmp_soc_rate(u, r, d.bat_capacity_c, lo_power);
     if !sr.ok || pmp_leaves_window(d, soc, sr.rate, dt) {
         return 0u;
     }
@@ -162,6 +166,29 @@ const PMP_FRONT_TIE_BAND: f32 = 1.05e-6;
 // Tie band, kg/s, up to which ties toward a lower SOC search the staircase alone. Mirrors
 // PMP_STRICT_TIE_BAND in src/cpu/pmp_sweep.rs.
 const PMP_STRICT_TIE_BAND: f32 = 1e-8;
+// Tie band, kg/s, up to which a step may search the staircase's hull alone: half what the hull
+// keeps (HULL_KEEP_KG_S), the rest a margin for f32 rounding. Mirrors PMP_HULL_BAND in
+// src/cpu/pmp_sweep.rs.
+const PMP_HULL_BAND: f32 = 1e-8;
+
+// Whether a step the staircase serves (pmp_front_use 1, so λ ≤ 0 and the window admits its
+// least power `lo_power`) may search its hull alone: the hull holds the least H and what ties
+// with it within HULL_KEEP_KG_S for λ ≤ 0 at SOC in [0, 1] (candidate_table.wgsl), but over
+// the staircase, so the window must admit its most-power end `hi` too, and the band — the
+// probe's, or the f32 floor of 4e-7·|H|, with λ·dSOC/dt(lo) ≤ H ≤ H(hi) (fuel ≥ 0, dSOC/dt
+// falling as the power rises) — must be within PMP_HULL_BAND.
+fn pmp_hull_use(d: DesignGpu, soc: f32, lambda: f32, u: f32, r: f32, dt: f32, lo_power: f32, hi: vec2<f32>, probe: ProbeGpu) -> bool {
+    if soc < 0.0 || soc > 1.0 || probe.tie_band_kg_s > PMP_HULL_BAND {
+        return false;
+    }
+    let s_lo = pmp_soc_rate(u, r, d.bat_capacity_c, lo_power);
+    let s_hi = pmp_soc_rate(u, r, d.bat_capacity_c, hi.y);
+    if !s_lo.ok || !s_hi.ok || pmp_leaves_window(d, soc, s_hi.rate, dt) {
+        return false;
+    }
+    let h_hi = hi.x + lambda * s_hi.rate;
+    return 4e-7 * max(abs(lambda * s_lo.rate), abs(h_hi)) <= PMP_HULL_BAND;
+}
 
 // The least two H over a subgroup's lanes, each holding the least two of its entries (lane
 // l: entries l, l + lanes, …): the least H, the least index it is found at (as one scan in
@@ -210,6 +237,7 @@ fn main(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_subgroups) n_sub: u32,
     @builtin(subgroup_id) sub: u32,
+    @builtin(subgroup_invocation_id) sid: u32,
 ) {
     let pi = (wg.x + wg.y * params.row_stride) * n_sub + sub;
     if pi >= params.n_probes {
@@ -217,6 +245,11 @@ fn main(
     }
     let lane = subgroupExclusiveAdd(1u);
     let lanes = subgroupAdd(1u);
+    // Whether the subgroup's invocations 0..7 are this probe's lanes: then each reads one word
+    // of a step's march info, which the others take by broadcast (a software adapter loops
+    // over the lanes for every load whose address may differ among them: one load of all the
+    // lanes beats several of one).
+    let wide = lanes == MARCH_INFO_WORDS && subgroupMax(sid) == MARCH_INFO_WORDS - 1u;
     let probe = probes[pi];
     let d = designs[probe.design];
     let st0 = states[pi];
@@ -233,37 +266,55 @@ fn main(
         }
         let row = probe.design * params.n_steps + k;
         let region = row * (params.n_slots + params.front_capacity);
-        // Values every lane needs are read by one and broadcast (a software adapter reads a
-        // storage buffer lane by lane).
+        // The step's march info, a word a lane (or all by one lane).
+        let mi = MARCH_INFO_WORDS * row;
         var dt = 0.0;
         var info = vec4<f32>(0.0);
-        var lo = vec2<f32>(0.0);
-        if lane == 0u {
-            dt = steps[k].dt_s;
-            info = step_info[row];
-            lo = table[region + params.n_slots];
+        var lo_power = 0.0;
+        var hi = vec2<f32>(0.0);
+        if wide {
+            let word = march_info[mi + sid];
+            dt = subgroupBroadcast(word, 0u);
+            info = vec4<f32>(0.0, subgroupBroadcast(word, 1u), subgroupBroadcast(word, 2u), subgroupBroadcast(word, 3u));
+            lo_power = subgroupBroadcast(word, 4u);
+            hi = vec2<f32>(subgroupBroadcast(word, 5u), subgroupBroadcast(word, 6u));
+        } else {
+            if lane == 0u {
+                dt = march_info[mi];
+                info = vec4<f32>(0.0, march_info[mi + 1u], march_info[mi + 2u], march_info[mi + 3u]);
+                lo_power = march_info[mi + 4u];
+                hi = vec2<f32>(march_info[mi + 5u], march_info[mi + 6u]);
+            }
+            dt = subgroupBroadcastFirst(dt);
+            info = subgroupBroadcastFirst(info);
+            lo_power = subgroupBroadcastFirst(lo_power);
+            hi = subgroupBroadcastFirst(hi);
         }
-        dt = subgroupBroadcastFirst(dt);
-        info = subgroupBroadcastFirst(info);
-        lo = subgroupBroadcastFirst(lo);
         let u = battery_ocv(d, soc);
         let r = battery_resistance(d, soc);
-        // Every admissible candidate, the front's staircase, or the staircase and the
-        // candidates within the band (which lie `gap` entries on, at the end of its room).
+        // Every admissible candidate, the front's staircase, the staircase and the candidates
+        // within the band (which lie `gap` entries on, at the end of its room), or the
+        // staircase's hull (right after it).
         var at = region;
         var n = u32(info.y);
         var n1 = n;
         var gap = 0u;
         let n_strict = u32(info.z);
+        let n_near = u32(info.w) % STEP_INFO_HULL_UNIT;
+        let n_hull = u32(info.w) / STEP_INFO_HULL_UNIT;
         if n_strict > 0u {
-            let use_front = pmp_front_use(d, soc, lambda, u, r, dt, lo, probe);
+            let use_front = pmp_front_use(d, soc, lambda, u, r, dt, lo_power, probe);
             if use_front > 0u {
                 at += params.n_slots;
                 n = n_strict;
                 n1 = n;
                 if use_front == 2u {
-                    n = n_strict + u32(info.w);
+                    n = n_strict + n_near;
                     gap = params.front_capacity - n;
+                } else if n_hull > 0u && pmp_hull_use(d, soc, lambda, u, r, dt, lo_power, hi, probe) {
+                    at += n_strict;
+                    n = n_hull;
+                    n1 = n;
                 }
             }
         }

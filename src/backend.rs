@@ -24,7 +24,7 @@ use crate::gpu::kernel::{
 };
 use crate::layout::{
     candidate_slots, kernel_source, march_loop_budget, march_segments, step_entries, DesignGpu,
-    ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu, FRONT_CAPACITY,
+    ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu, FRONT_CAPACITY, MARCH_INFO_WORDS,
 };
 use crate::model::Vehicle;
 use crate::sim::UNMET_TOL_NM;
@@ -61,6 +61,9 @@ pub struct GpuSweep {
     sweep_kernel: ComputeKernel,
     /// Largest pool the device's binding limits allow per cycle length, overridable for tests.
     pub max_batch: usize,
+    /// A probe's loop budget a dispatch in place of [`GpuSweep::loop_budget`]'s, for tests of
+    /// march kernel variants.
+    pub loop_budget_override: Option<u32>,
     stats: std::sync::Mutex<SweepStats>,
 }
 
@@ -119,7 +122,14 @@ impl GpuSweep {
             "candidate_table",
             &kernel_source("candidate_table"),
             "main",
-            &[Uniform, ReadOnlyStorage, ReadOnlyStorage, Storage, Storage],
+            &[
+                Uniform,
+                ReadOnlyStorage,
+                ReadOnlyStorage,
+                Storage,
+                Storage,
+                Storage,
+            ],
         )
         .map_err(gpu_err)?;
         let sweep_kernel = ComputeKernel::new(
@@ -129,7 +139,6 @@ impl GpuSweep {
             "main",
             &[
                 Uniform,
-                ReadOnlyStorage,
                 ReadOnlyStorage,
                 ReadOnlyStorage,
                 ReadOnlyStorage,
@@ -143,6 +152,7 @@ impl GpuSweep {
             table_kernel,
             sweep_kernel,
             max_batch: MAX_BATCH,
+            loop_budget_override: None,
             stats: std::sync::Mutex::new(SweepStats::default()),
         })
     }
@@ -156,6 +166,9 @@ impl GpuSweep {
     /// llvmpipe's limit shared by a workgroup's SIMD vectors ([`march_loop_budget`]; a vector
     /// is a subgroup); on a GPU, enough for a long cycle in one dispatch.
     pub fn loop_budget(&self) -> u32 {
+        if let Some(b) = self.loop_budget_override {
+            return b;
+        }
         if self.ctx.info.device_type == wgpu::DeviceType::Cpu {
             march_loop_budget(SWEEP_WORKGROUP.div_ceil(self.lanes().0))
         } else {
@@ -254,6 +267,11 @@ impl GpuSweep {
             (pool * n_steps) as u64 * u64::from(step_entries(n_slots)) * 8,
         );
         let info_buf = output_buffer(ctx, "step info", (pool * n_steps) as u64 * 16);
+        let march_buf = output_buffer(
+            ctx,
+            "march info",
+            (pool * n_steps * MARCH_INFO_WORDS) as u64 * 4,
+        );
         let table_wg = workgroups_for(ctx, n_steps as u32, WORKGROUP).map_err(gpu_err)?;
         let distance_m: f64 = steps.iter().map(|s| s.v_mean_mps * s.dt_s).sum();
 
@@ -306,7 +324,16 @@ impl GpuSweep {
                     .collect();
                 let sets: Vec<Vec<&wgpu::Buffer>> = params
                     .iter()
-                    .map(|p| vec![p, &designs_buf, &steps_buf, &table_buf, &info_buf])
+                    .map(|p| {
+                        vec![
+                            p,
+                            &designs_buf,
+                            &steps_buf,
+                            &table_buf,
+                            &info_buf,
+                            &march_buf,
+                        ]
+                    })
                     .collect();
                 self.table_kernel
                     .dispatch_sequence(ctx, &sets, table_wg)
@@ -387,9 +414,8 @@ impl GpuSweep {
             let t0 = std::time::Instant::now();
             let (results, dispatched) = self.run_probes(
                 &designs_buf,
-                &steps_buf,
                 &table_buf,
-                &info_buf,
+                &march_buf,
                 &probes,
                 &start,
                 &front,
@@ -470,9 +496,14 @@ impl GpuSweep {
         let ctx = &self.ctx;
         let n_slots = candidate_slots(opt.ratios, opt.torques);
         let d = storage_buffer(ctx, "designs", designs);
-        let s = storage_buffer(ctx, "steps", steps);
         let t = storage_buffer(ctx, "table", table);
-        let i = storage_buffer(ctx, "step info", step_info);
+        let march = crate::cpu::candidate_table::candidate_march_info(
+            steps,
+            table,
+            step_info,
+            n_slots as usize,
+        );
+        let i = storage_buffer(ctx, "march info", &march);
         let n_steps = steps.len();
         let mut front = vec![0u32; n_steps];
         for p in probes {
@@ -486,7 +517,7 @@ impl GpuSweep {
             .map(|p| ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0))
             .collect();
         Ok(self
-            .run_probes(&d, &s, &t, &i, probes, &start, &front, opt, n_slots)?
+            .run_probes(&d, &t, &i, probes, &start, &front, opt, n_slots)?
             .0)
     }
 
@@ -499,9 +530,8 @@ impl GpuSweep {
     fn run_probes(
         &self,
         designs_buf: &wgpu::Buffer,
-        steps_buf: &wgpu::Buffer,
         table_buf: &wgpu::Buffer,
-        info_buf: &wgpu::Buffer,
+        march_buf: &wgpu::Buffer,
         probes: &[ProbeGpu],
         start: &[ProbeStateGpu],
         front: &[u32],
@@ -528,11 +558,10 @@ impl GpuSweep {
         let set = vec![
             &params_buf,
             designs_buf,
-            steps_buf,
             table_buf,
             &probes_buf,
             &states_buf,
-            info_buf,
+            march_buf,
         ];
         let mut dispatches = march_segments(front, self.loop_budget(), min_lanes).len() + 1;
         let mut behind_at = 0u32;
@@ -691,12 +720,13 @@ fn same_probe(a: &ProbeGpu, b: &ProbeGpu) -> bool {
     a.lambda0 == b.lambda0 && a.tie_soc == b.tie_soc && a.tie_band_kg_s == b.tie_band_kg_s
 }
 
-/// Candidates a march searches at a step with this step info (the front where there is one).
+/// Candidates a march searches at a step with this step info, as most steps do: the front's
+/// hull where there is one, else its staircase, else every admissible candidate.
 fn front_or_all(info: &[f32; 4]) -> f32 {
-    if info[2] > 0.0 {
-        info[2]
-    } else {
-        info[1]
+    match crate::layout::step_info_front(info) {
+        (_, _, h) if h > 0 => h as f32,
+        (s, _, _) if s > 0 => s as f32,
+        _ => info[1],
     }
 }
 

@@ -343,6 +343,39 @@ pub fn kernel_source(name: &str) -> String {
 /// Mirrors `FRONT_TIE_BAND_KG_S` in `shaders/shared/layout.wgsl`.
 pub const FRONT_TIE_BAND_KG_S: f32 = 1.1e-6;
 
+/// How far above the chord of two other staircase candidates, kg/s of fuel (in the plane of
+/// fuel against the current a power draws at the highest resistance and lowest voltage of the
+/// pack), a candidate must lie to be left out of the step's hull: at least this much above
+/// the least H of any λ ≤ 0 at any SOC of [0, 1], so no tie within half of it can need one.
+/// Mirrors `HULL_KEEP_KG_S` in `shaders/shared/layout.wgsl`.
+pub const HULL_KEEP_KG_S: f32 = 2e-8;
+
+/// Most candidates of a step's hull (a longer one is not built: the march then searches the
+/// staircase). Mirrors `HULL_MAX` in `shaders/candidate_table.wgsl`.
+pub const HULL_MAX: u32 = 64;
+
+/// A step's `step_info.w` holds the front's candidates within the band plus this many times
+/// the candidates of its hull. Mirrors `STEP_INFO_HULL_UNIT` in `shaders/shared/layout.wgsl`.
+pub const STEP_INFO_HULL_UNIT: u32 = 256;
+
+/// f32 words of a step's march info, what `pmp_sweep` needs of the step before its search,
+/// written by `candidate_table` so that a probe's lanes read it with one load each: (dt s,
+/// admissible candidates, staircase, `step_info.w`, the staircase's least power W, its most
+/// power's fuel kg/s and power W, 0). Mirrors `MARCH_INFO_WORDS` in `shaders/shared/layout.wgsl`.
+pub const MARCH_INFO_WORDS: usize = 8;
+
+/// A step's front from its `step_info`: (staircase, within the band, hull) candidates.
+pub fn step_info_front(info: &[f32; 4]) -> (u32, u32, u32) {
+    let w = info[3] as u32;
+    (
+        info[2] as u32,
+        w % STEP_INFO_HULL_UNIT,
+        w / STEP_INFO_HULL_UNIT,
+    )
+}
+
+const _: () = assert!(FRONT_CAPACITY < STEP_INFO_HULL_UNIT);
+
 /// Entries kept for a step's candidate front (a longer front is not built: the march then
 /// searches every admissible candidate of the step).
 pub const FRONT_CAPACITY: u32 = 224;

@@ -12,6 +12,7 @@ use hevx::gpu::kernel::{
 };
 use hevx::layout::{
     candidate_slots, kernel_source, step_entries, DesignGpu, StepGpu, SweepParamsGpu,
+    MARCH_INFO_WORDS,
 };
 use hevx::model::Vehicle;
 
@@ -19,14 +20,17 @@ fn sweep() -> Option<GpuSweep> {
     hevx::gpu::test_context().map(|ctx| GpuSweep::new(ctx).expect("pipelines build"))
 }
 
-/// Runs the `candidate_table` kernel over `vehicles` on `steps`: (table, step info).
+/// A table kernel's output: (table, step info, march info).
+type DeviceTable = (Vec<[f32; 2]>, Vec<[f32; 4]>, Vec<[f32; MARCH_INFO_WORDS]>);
+
+/// Runs the `candidate_table` kernel over `vehicles` on `steps`: (table, step info, march info).
 fn device_table(
     g: &GpuSweep,
     vehicles: &[Vehicle],
     steps: &[hevx::cycle::Step],
     opt: &OptimalParams,
     build_front: bool,
-) -> (Vec<[f32; 2]>, Vec<[f32; 4]>) {
+) -> DeviceTable {
     let ctx = &g.ctx;
     let n_slots = candidate_slots(opt.ratios, opt.torques);
     let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
@@ -51,7 +55,14 @@ fn device_table(
         "candidate_table",
         &kernel_source("candidate_table"),
         "main",
-        &[Uniform, ReadOnlyStorage, ReadOnlyStorage, Storage, Storage],
+        &[
+            Uniform,
+            ReadOnlyStorage,
+            ReadOnlyStorage,
+            Storage,
+            Storage,
+            Storage,
+        ],
     )
     .unwrap();
     let pb = uniform_buffer(ctx, "p", &params);
@@ -59,10 +70,13 @@ fn device_table(
     let sb = storage_buffer(ctx, "s", &gs);
     let tb = output_buffer(ctx, "t", n as u64 * u64::from(step_entries(n_slots)) * 8);
     let ib = output_buffer(ctx, "i", n as u64 * 16);
-    k.dispatch(ctx, &[&pb, &db, &sb, &tb, &ib], wg).unwrap();
+    let mb = output_buffer(ctx, "m", (n * MARCH_INFO_WORDS) as u64 * 4);
+    k.dispatch(ctx, &[&pb, &db, &sb, &tb, &ib, &mb], wg)
+        .unwrap();
     (
         read_buffer(ctx, &tb, n * step_entries(n_slots) as usize).unwrap(),
         read_buffer(ctx, &ib, n).unwrap(),
+        read_buffer(ctx, &mb, n).unwrap(),
     )
 }
 
@@ -85,7 +99,7 @@ fn candidate_table_kernel_matches_its_twin() {
     let steps = c.steps();
     let n_slots = candidate_slots(opt.ratios, opt.torques);
     let vehicles = table_designs();
-    let (table, info) = device_table(&g, &vehicles, &steps, &opt, false);
+    let (table, info, _) = device_table(&g, &vehicles, &steps, &opt, false);
     let mut mismatches = Vec::new();
     for (di, v) in vehicles.iter().enumerate() {
         let (twin, twin_info) = candidate_table(v, &steps, opt.ratios, opt.torques, false);
@@ -142,8 +156,14 @@ fn candidate_front_kernel_matches_its_twin() {
     let n_slots = candidate_slots(opt.ratios, opt.torques) as usize;
     let per_step = step_entries(n_slots as u32) as usize;
     let vehicles = table_designs();
-    let (raw, _) = device_table(&g, &vehicles, &steps, &opt, false);
-    let (table, info) = device_table(&g, &vehicles, &steps, &opt, true);
+    let (raw, _, _) = device_table(&g, &vehicles, &steps, &opt, false);
+    let (table, info, march) = device_table(&g, &vehicles, &steps, &opt, true);
+    // The kernel's march info is the twin's of the kernel's table.
+    let gs: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
+    let n_slots_all = candidate_slots(opt.ratios, opt.torques) as usize;
+    let want_march =
+        hevx::cpu::candidate_table::candidate_march_info(&gs, &table, &info, n_slots_all);
+    assert_eq!(march, want_march, "march info");
     let (mut rows, mut same_len, mut built) = (0usize, 0usize, 0usize);
     let key = |a: &[f32; 2], b: &[f32; 2]| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1]));
     for (di, v) in vehicles.iter().enumerate() {
@@ -167,12 +187,21 @@ fn candidate_front_kernel_matches_its_twin() {
             let mut packed = table[at..at + m].to_vec();
             let cap = hevx::layout::FRONT_CAPACITY as usize;
             let mut want = vec![[0.0f32; 2]; cap];
-            let (w1, w2) = hevx::cpu::candidate_table::candidate_front(&packed, &mut want);
-            let near = gi[3] as usize;
+            let kappa =
+                hevx::cpu::candidate_table::candidate_hull_kappa(&DesignGpu::from_vehicle(v));
+            let (w1, w2, w3) =
+                hevx::cpu::candidate_table::candidate_front(&packed, &mut want, kappa);
+            let (_, near, n_hull) = hevx::layout::step_info_front(&gi);
+            let (near, n_hull) = (near as usize, n_hull as usize);
             let room = &table[at + n_slots..at + n_slots + cap];
             let front = &room[..n];
-            assert_eq!((n, near), (w1, w2), "design {di} step {k}");
+            assert_eq!((n, near, n_hull), (w1, w2, w3), "design {di} step {k}");
             assert_eq!(front, &want[..w1], "design {di} step {k}");
+            assert_eq!(
+                &room[n..n + n_hull],
+                &want[w1..w1 + w3],
+                "design {di} step {k}"
+            );
             assert_eq!(
                 &room[cap - near..],
                 &want[cap - w2..],
@@ -223,7 +252,12 @@ fn pmp_sweep_kernel_matches_its_twin_in_a_workgroup_narrower_than_a_subgroup() {
     let source = kernel_source("pmp_sweep");
     let narrow = source.replace("@workgroup_size(8)", "@workgroup_size(4)");
     assert_ne!(narrow, source, "the kernel's workgroup size is 8");
-    let g = GpuSweep::with_march_source(ctx, &narrow).expect("pipelines build");
+    let mut g = GpuSweep::with_march_source(ctx, &narrow).expect("pipelines build");
+    // llvmpipe's loop limit binds sooner than the budget of an 8-invocation workgroup says when
+    // the workgroup is narrower than its SIMD vector: with the full budget a probe's search was
+    // cut short at a step of every candidate (a charging candidate the SOC window shuts out
+    // chosen, found by bisecting the march). A quarter of it keeps within the limit.
+    g.loop_budget_override = Some(g.loop_budget() / 4);
     march_matches_the_twin(&g);
 }
 
@@ -282,7 +316,9 @@ fn march_matches_the_twin(g: &GpuSweep) {
         ..bytemuck::Zeroable::zeroed()
     };
     let lanes = g.lanes().0;
-    let want = hevx::cpu::pmp_sweep::pmp_sweep(&params, lanes, &gd, &gs, &table, &info, &probes);
+    let march =
+        hevx::cpu::candidate_table::candidate_march_info(&gs, &table, &info, n_slots as usize);
+    let want = hevx::cpu::pmp_sweep::pmp_sweep(&params, lanes, &gd, &table, &march, &probes);
     for (i, (a, b)) in got.iter().zip(&want).enumerate() {
         assert_eq!(a.stuck_step, b.stuck_step, "probe {i}: {a:?} vs {b:?}");
         assert!(

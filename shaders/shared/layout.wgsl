@@ -119,3 +119,13 @@ const INF: f32 = 3.0e38;
 // fuel of the staircase, so ties in any band up to it are broken as over every candidate.
 // Mirrors FRONT_TIE_BAND_KG_S in src/layout.rs.
 const FRONT_TIE_BAND_KG_S: f32 = 1.1e-6;
+// How far above the chord of two other staircase candidates, kg/s, a candidate must lie to be
+// left out of the step's hull (see candidate_table.wgsl). Mirrors HULL_KEEP_KG_S in
+// src/layout.rs.
+const HULL_KEEP_KG_S: f32 = 2e-8;
+// step_info.w = (front candidates within the band) + STEP_INFO_HULL_UNIT · (hull candidates).
+// Mirrors STEP_INFO_HULL_UNIT in src/layout.rs.
+const STEP_INFO_HULL_UNIT: u32 = 256u;
+// f32 words of a step's march info (see candidate_table.wgsl). Mirrors MARCH_INFO_WORDS in
+// src/layout.rs.
+const MARCH_INFO_WORDS: u32 = 8u;

@@ -9,7 +9,10 @@
 //! compared against.
 
 use crate::cycle::Step;
-use crate::layout::{candidate_slots, step_entries, FRONT_CAPACITY, FRONT_TIE_BAND_KG_S};
+use crate::layout::{
+    candidate_slots, step_entries, DesignGpu, StepGpu, FRONT_CAPACITY, FRONT_TIE_BAND_KG_S,
+    HULL_KEEP_KG_S, HULL_MAX, MARCH_INFO_WORDS, STEP_INFO_HULL_UNIT,
+};
 use crate::model::cvt::cvt_ratio_grid;
 use crate::model::engine::engine_max_torque;
 use crate::model::vehicle::{
@@ -109,14 +112,59 @@ pub fn candidate_front_less(a: [f32; 2], b: [f32; 2]) -> bool {
     a[1] < b[1] || (a[1] == b[1] && a[0] < b[0])
 }
 
+/// κ = R/U² of the pack at its highest resistance and lowest voltage over SOC [0, 1], 1/W:
+/// what the hull of a step's staircase is drawn at (the kernel's head comment says why).
+pub fn candidate_hull_kappa(d: &DesignGpu) -> f32 {
+    let u = d.bat_ocv_full_v - d.bat_ocv_slope_v.max(0.0);
+    let r = d.bat_resistance_full_ohm + d.bat_resistance_slope_ohm.max(0.0);
+    r / (u * u)
+}
+
+/// The hull of the staircase so far: (g, fuel, power) on a stack; `ok` false once it
+/// overflowed [`HULL_MAX`] or a power lay beyond the voltage limit at κ.
+struct Hull {
+    kappa: f32,
+    stack: Vec<[f32; 3]>,
+    ok: bool,
+}
+
+/// Pushes staircase candidate `g` (fuel, power) onto the hull, first dropping the candidates
+/// that lie more than [`HULL_KEEP_KG_S`] above the chord from the one below them to it.
+fn candidate_hull_push(h: &mut Hull, g: [f32; 2]) {
+    let x = 1.0 - 4.0 * h.kappa * g[1];
+    if x <= 0.0 {
+        h.ok = false;
+    }
+    if !h.ok {
+        return;
+    }
+    let q = [2.0 * g[1] / (1.0 + x.sqrt()), g[0], g[1]];
+    while h.stack.len() >= 2 {
+        let a = h.stack[h.stack.len() - 2];
+        let b = h.stack[h.stack.len() - 1];
+        let chord = a[1] + (q[1] - a[1]) * ((b[0] - a[0]) / (q[0] - a[0]));
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(b[1] - chord > HULL_KEEP_KG_S) {
+            break;
+        }
+        h.stack.pop();
+    }
+    if h.stack.len() == HULL_MAX as usize {
+        h.ok = false;
+        return;
+    }
+    h.stack.push(q);
+}
+
 /// Adds the least-fuel candidate `g` of one power to the front, judged against `f_min`, the
-/// least fuel of all candidates of less power: to the staircase (`front[..*strict]`), to the
-/// candidates within the band (from the end of `front` down), or not at all. False when the
-/// front is full.
+/// least fuel of all candidates of less power: to the staircase (`front[..*strict]`, and the
+/// hull), to the candidates within the band (from the end of `front` down), or not at all.
+/// False when the front is full.
 fn candidate_front_put(
     front: &mut [[f32; 2]],
     strict: &mut usize,
     near: &mut usize,
+    hull: &mut Hull,
     g: [f32; 2],
     f_min: f32,
 ) -> bool {
@@ -134,14 +182,15 @@ fn candidate_front_put(
     } else {
         front[*strict] = g;
         *strict += 1;
+        candidate_hull_push(hull, g);
     }
     true
 }
 
 /// The front of the packed candidates `packed` into `front` (its room: `front.len()`
-/// entries); returns (staircase, within the band), (0, 0) where it is not built (more than the
-/// room, more than [`MAX_RUNS`] runs or more than [`MAX_MERGE_LOOPS`] loop iterations in the
-/// kernel). The staircase, in `front[..staircase]` by rising power: the candidates no other
+/// entries), its hull drawn at `kappa` ([`candidate_hull_kappa`]); returns (staircase, within
+/// the band, hull), zeros where it is not built (more than the room, more than [`MAX_RUNS`]
+/// runs or more than [`MAX_MERGE_LOOPS`] loop iterations in the kernel). The staircase, in `front[..staircase]` by rising power: the candidates no other
 /// beats on both fuel and battery power, each with less fuel than every candidate of less
 /// power (of equal power, the least fuel). Since dSOC/dt falls as the power rises, only they
 /// can minimise H = fuel + λ·dSOC/dt for λ ≤ 0 at any SOC. Within the band, from the end of
@@ -149,16 +198,24 @@ fn candidate_front_put(
 /// it, all that can tie with the least H within that band. The packed candidates fall into
 /// runs of rising (or equal) power, which are merged a power at a time; once the staircase
 /// reaches no fuel only candidates of more power and less fuel than the band can follow, and
-/// one pass adds them. (The kernel notes where the runs start and where the candidates of
+/// one pass adds them. The hull, right after the staircase in `front`: the staircase
+/// candidates on or less than [`HULL_KEEP_KG_S`] above its lower convex hull in the plane of
+/// (g, fuel), g = 2P/(1 + √(1 − 4κP)); it holds the least H and every candidate within
+/// [`HULL_KEEP_KG_S`] of it for any λ ≤ 0 at any SOC in [0, 1] (the kernel's head comment
+/// says why), and is left out (0) where it exceeds [`HULL_MAX`] or the room. (The kernel notes where the runs start and where the candidates of
 /// less fuel than the band are as it packs them, instead of reading them back; the front is
 /// the same, as `tests/gpu_parity.rs` checks against this function.)
-pub fn candidate_front(packed: &[[f32; 2]], front: &mut [[f32; 2]]) -> (usize, usize) {
+pub fn candidate_front(
+    packed: &[[f32; 2]],
+    front: &mut [[f32; 2]],
+    kappa: f32,
+) -> (usize, usize, usize) {
     let m = packed.len();
     let (mut stop, mut pos, mut head) = (Vec::new(), Vec::new(), Vec::new());
     for s in 0..m {
         if s == 0 || packed[s][1] < packed[s - 1][1] {
             if pos.len() == MAX_RUNS {
-                return (0, 0);
+                return (0, 0, 0);
             }
             if s > 0 {
                 stop.push(s);
@@ -169,11 +226,16 @@ pub fn candidate_front(packed: &[[f32; 2]], front: &mut [[f32; 2]]) -> (usize, u
     }
     let n_runs = pos.len();
     if n_runs == 0 || 3 * m + m * n_runs > MAX_MERGE_LOOPS {
-        return (0, 0);
+        return (0, 0, 0);
     }
     stop.push(m);
     let inf = [f32::INFINITY, f32::INFINITY];
     let (mut strict, mut near, mut ok) = (0, 0, true);
+    let mut hull = Hull {
+        kappa,
+        stack: Vec::with_capacity(HULL_MAX as usize),
+        ok: true,
+    };
     let mut f_min = f32::INFINITY;
     let mut g = inf;
     let mut tail = false;
@@ -190,7 +252,7 @@ pub fn candidate_front(packed: &[[f32; 2]], front: &mut [[f32; 2]]) -> (usize, u
             }
         }
         if g[0] < f32::INFINITY && (o == m || key[1] != g[1]) {
-            ok &= candidate_front_put(front, &mut strict, &mut near, g, f_min);
+            ok &= candidate_front_put(front, &mut strict, &mut near, &mut hull, g, f_min);
             f_min = f_min.min(g[0]);
             if f_min <= 0.0 {
                 tail = true;
@@ -216,20 +278,27 @@ pub fn candidate_front(packed: &[[f32; 2]], front: &mut [[f32; 2]]) -> (usize, u
     if tail {
         for e in packed {
             if e[0] < FRONT_TIE_BAND_KG_S && e[1] > g[1] {
-                ok &= candidate_front_put(front, &mut strict, &mut near, *e, 0.0);
+                ok &= candidate_front_put(front, &mut strict, &mut near, &mut hull, *e, 0.0);
             }
         }
     }
-    if ok {
-        (strict, near)
-    } else {
-        (0, 0)
+    if !ok {
+        return (0, 0, 0);
     }
+    // The hull right after the staircase, where it was built and fits.
+    let n_hull = hull.stack.len();
+    if !hull.ok || strict + near + n_hull > front.len() {
+        return (strict, near, 0);
+    }
+    for (i, q) in hull.stack.iter().enumerate() {
+        front[strict + i] = [q[1], q[2]];
+    }
+    (strict, near, n_hull)
 }
 
 /// One step into `out` (its region: `n_slots + FRONT_CAPACITY` entries); returns
 /// (least unmet torque N·m, admissible candidates, the front's staircase, the front's
-/// candidates within the band).
+/// candidates within the band + [`STEP_INFO_HULL_UNIT`] × its hull's).
 pub fn candidate_table_step(
     v: &Vehicle,
     s: &Step,
@@ -254,18 +323,53 @@ pub fn candidate_table_step(
             count += 1;
         }
     }
-    let (strict, near) = if build_front {
+    let (strict, near, hull) = if build_front {
         let (packed, rest) = out.split_at_mut(n_slots);
-        candidate_front(&packed[..count], &mut rest[..FRONT_CAPACITY as usize])
+        let kappa = candidate_hull_kappa(&DesignGpu::from_vehicle(v));
+        candidate_front(
+            &packed[..count],
+            &mut rest[..FRONT_CAPACITY as usize],
+            kappa,
+        )
     } else {
-        (0, 0)
+        (0, 0, 0)
     };
     let unmet = if best_unmet.is_finite() {
         best_unmet as f32
     } else {
         d.torque_wheel.max(0.0) as f32
     };
-    [unmet, count as f32, strict as f32, near as f32]
+    let w = near + STEP_INFO_HULL_UNIT as usize * hull;
+    [unmet, count as f32, strict as f32, w as f32]
+}
+
+/// The march info of every row of a table (as the kernel writes it to `march_info`, from the
+/// rows' steps `steps`, `step_info` and regions of `table`): what `pmp_sweep` needs of a step
+/// before its search ([`crate::layout::MARCH_INFO_WORDS`] words: dt s, admissible
+/// candidates, staircase, `step_info.w`, the staircase's least power W, its most power's fuel
+/// kg/s and power W, 0). Rows run design by design, a cycle's `steps` each.
+pub fn candidate_march_info(
+    steps: &[StepGpu],
+    table: &[[f32; 2]],
+    step_info: &[[f32; 4]],
+    n_slots: usize,
+) -> Vec<[f32; MARCH_INFO_WORDS]> {
+    let per_step = n_slots + FRONT_CAPACITY as usize;
+    step_info
+        .iter()
+        .enumerate()
+        .map(|(row, i)| {
+            let front = &table[row * per_step + n_slots..][..FRONT_CAPACITY as usize];
+            let strict = i[2] as usize;
+            let (lo, hi) = if strict > 0 {
+                (front[0][1], front[strict - 1])
+            } else {
+                (0.0, [0.0, 0.0])
+            };
+            let dt = steps[row % steps.len()].dt_s;
+            [dt, i[1], i[2], i[3], lo, hi[0], hi[1], 0.0]
+        })
+        .collect()
 }
 
 /// The whole table of one design on a cycle's steps: (table, step info).
@@ -319,7 +423,8 @@ mod tests {
                 packed.push([f, p]);
             }
             let mut room = vec![[0.0f32; 2]; 256];
-            let (n1, n2) = candidate_front(&packed, &mut room);
+            // κ = 0: g = P, as the test's H has it.
+            let (n1, n2, n3) = candidate_front(&packed, &mut room, 0.0);
             assert!(n1 > 0, "trial {trial}");
             let staircase = room[..n1].to_vec();
             let mut all_front = staircase.clone();
@@ -373,7 +478,108 @@ mod tests {
                 "trial {trial}"
             );
             let mut short = vec![[0.0f32; 2]; n1 + n2 - 1];
-            assert_eq!(candidate_front(&packed, &mut short), (0, 0));
+            assert_eq!(candidate_front(&packed, &mut short, 0.0), (0, 0, 0));
+            // The hull: a subsequence of the staircase from its first to its last.
+            assert!(n3 > 0, "trial {trial}");
+            let hull = &room[n1..n1 + n3];
+            assert_eq!(hull[0], staircase[0], "trial {trial}");
+            assert_eq!(hull[n3 - 1], staircase[n1 - 1], "trial {trial}");
+            let mut from = 0;
+            for e in hull {
+                from += staircase[from..]
+                    .iter()
+                    .position(|x| x == e)
+                    .expect("on the staircase");
+            }
         }
+    }
+
+    /// The hull holds the least H of the staircase and everything tied within
+    /// `HULL_KEEP_KG_S / 2` of it, for λ ≤ 0 at any pack κ' = R/U² ≤ κ, with dSOC/dt as the
+    /// march computes it: staircases shaped like a step's (runs of fuel falling as power
+    /// rises, nearly straight), fuel in kg/s, power in W.
+    #[test]
+    fn hull_holds_the_least_h_and_its_ties_at_any_soc() {
+        let mut rng = crate::evaluate::SplitMix64(11);
+        let (mut kept, mut total, mut interior, mut tied) = (0usize, 0usize, 0usize, 0usize);
+        for trial in 0..300 {
+            // A pack of U0 V and R0 Ω at its lowest voltage and highest resistance.
+            let u0 = 200.0 + 200.0 * rng.next_f64() as f32;
+            let r0 = 0.1 + 0.4 * rng.next_f64() as f32;
+            let kappa = r0 / (u0 * u0);
+            let n = 2 + trial % 60;
+            let mut packed: Vec<[f32; 2]> = Vec::new();
+            for _ in 0..1 + trial % 5 {
+                // One run: straight in the hull's plane (g, fuel), with a kink and a little
+                // noise (P = g − κg²).
+                let g0 = -20e3 + 15e3 * rng.next_f64() as f32;
+                let slope = 5e-8 + 5e-8 * rng.next_f64() as f32;
+                let f0 = 1e-3 + 2e-3 * rng.next_f64() as f32;
+                for j in 0..n {
+                    let g = g0 + 600.0 * j as f32;
+                    let p = g - kappa * g * g;
+                    let kink = if j > n / 2 { 0.3 } else { 0.0 };
+                    // Some in line, some just off it (within a tie), some further.
+                    let x = rng.next_f64();
+                    let noise = if x < 0.4 {
+                        0.0
+                    } else if x < 0.7 {
+                        4e-9 * rng.next_f64() as f32
+                    } else {
+                        3e-8 * rng.next_f64() as f32
+                    };
+                    let f = f0 - slope * (1.0 + kink) * (g - g0) + noise;
+                    if f >= 0.0 && p.abs() < 0.2 / kappa {
+                        packed.push([f, p]);
+                    }
+                }
+            }
+            if packed.is_empty() {
+                continue;
+            }
+            let mut room = vec![[0.0f32; 2]; 224];
+            let (n1, _, n3) = candidate_front(&packed, &mut room, kappa);
+            assert!(n1 > 0 && n3 > 0, "trial {trial}: {n1} {n3}");
+            let staircase = &room[..n1];
+            let hull = &room[n1..n1 + n3];
+            kept += n3;
+            total += n1;
+            for _ in 0..20 {
+                // A pack at some SOC: κ' = R/U² ≤ κ (a quarter of them at κ).
+                let (mut u, mut r) = (u0, r0);
+                if rng.next_f64() < 0.75 {
+                    u *= 1.0 + 0.3 * rng.next_f64() as f32;
+                    r *= 1.0 - 0.5 * rng.next_f64() as f32;
+                }
+                let q = 1e5f32;
+                // μ = −λ/(U·Q) about the slope of fuel against power.
+                let rate = |p: f32| -(2.0 * p / (u + (u * u - 4.0 * r * p).sqrt())) / q;
+                let mut lambda = -(rng.next_f64() as f32) * 1.5e-7 * u * q;
+                if n1 > 1 && rng.next_f64() < 0.5 {
+                    // Or where two neighbours of the staircase tie (and what lies in line).
+                    let i = (rng.next_f64() * (n1 - 1) as f64) as usize;
+                    let (a, b) = (staircase[i], staircase[i + 1]);
+                    lambda = -(a[0] - b[0]) / (rate(a[1]) - rate(b[1]));
+                }
+                let h = |e: &[f32; 2]| e[0] + lambda * rate(e[1]);
+                let least = |xs: &[[f32; 2]]| xs.iter().map(h).fold(f32::INFINITY, f32::min);
+                let h_min = least(staircase);
+                assert_eq!(least(hull), h_min, "trial {trial} λ {lambda}");
+                let arg = staircase.iter().position(|e| h(e) == h_min).unwrap();
+                interior += usize::from(arg > 0 && arg + 1 < n1);
+                for e in staircase {
+                    if h(e) <= h_min + 0.5 * HULL_KEEP_KG_S {
+                        tied += usize::from(e != &staircase[arg]);
+                        assert!(
+                            hull.contains(e),
+                            "trial {trial} λ {lambda}: {e:?} tied, not on the hull"
+                        );
+                    }
+                }
+            }
+        }
+        // The point of it: the hull is a fraction of the staircase.
+        assert!(kept * 2 < total, "hull {kept} of staircase {total}");
+        eprintln!("hull {kept} of {total}, interior {interior} tied {tied}");
     }
 }

@@ -3,7 +3,9 @@
 //! entry 2 candidates, as `candidate_table` leaves them). (The reference, in f64, is
 //! `control::pmp::pmp_march`; this twin shows what the kernel computes, bit for bit in intent.)
 
-use crate::layout::{DesignGpu, ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu};
+use crate::layout::{
+    step_info_front, DesignGpu, ProbeGpu, ProbeStateGpu, SweepParamsGpu, MARCH_INFO_WORDS,
+};
 
 fn battery_ocv(d: &DesignGpu, soc: f32) -> f32 {
     d.bat_ocv_full_v - d.bat_ocv_slope_v * (1.0 - soc)
@@ -212,6 +214,42 @@ pub const PMP_FRONT_TIE_BAND: f32 = 1.05e-6;
 /// Tie band, kg/s, up to which ties toward a lower SOC search the staircase alone (mirrors
 /// `PMP_STRICT_TIE_BAND` in `shaders/pmp_sweep.wgsl`).
 pub const PMP_STRICT_TIE_BAND: f32 = 1e-8;
+/// Tie band, kg/s, up to which a step may search the staircase's hull alone: half what the
+/// hull keeps ([`crate::layout::HULL_KEEP_KG_S`]), the rest a margin for f32 rounding
+/// (mirrors `PMP_HULL_BAND` in `shaders/pmp_sweep.wgsl`).
+pub const PMP_HULL_BAND: f32 = 1e-8;
+
+/// Whether a step the staircase serves may search its hull alone (the kernel's comment says
+/// why): SOC in [0, 1], the window admits the staircase's most-power end `hi`, and the tie
+/// band is within [`PMP_HULL_BAND`] (the f32 floor of the band on λ·dSOC/dt(lo) ≤ H ≤ H(hi)).
+#[allow(clippy::too_many_arguments)]
+fn pmp_hull_use(
+    d: &DesignGpu,
+    soc: f32,
+    lambda: f32,
+    u: f32,
+    r: f32,
+    dt: f32,
+    lo_power: f32,
+    hi: [f32; 2],
+    probe: &ProbeGpu,
+) -> bool {
+    if !(0.0..=1.0).contains(&soc) || probe.tie_band_kg_s > PMP_HULL_BAND {
+        return false;
+    }
+    let q = d.bat_capacity_c;
+    let (Some(s_lo), Some(s_hi)) = (
+        pmp_soc_rate(u, r, q, lo_power),
+        pmp_soc_rate(u, r, q, hi[1]),
+    ) else {
+        return false;
+    };
+    if pmp_leaves_window(d, soc, s_hi, dt) {
+        return false;
+    }
+    let h_hi = hi[0] + lambda * s_hi;
+    4e-7 * (lambda * s_lo).abs().max(h_hi.abs()) <= PMP_HULL_BAND
+}
 
 /// Which candidates a step searches (the kernel's comment says why): 0 every admissible one,
 /// 1 the front's staircase, 2 the staircase and the candidates within the band.
@@ -223,7 +261,7 @@ fn pmp_front_use(
     u: f32,
     r: f32,
     dt: f32,
-    lo: [f32; 2],
+    lo_power: f32,
     probe: &ProbeGpu,
 ) -> u32 {
     // Ties go toward a higher SOC only below the tie SOC (as in pass 2).
@@ -232,7 +270,7 @@ fn pmp_front_use(
     if lambda > 0.0 || (down && probe.tie_band_kg_s > PMP_FRONT_TIE_BAND) {
         return 0;
     }
-    match pmp_soc_rate(u, r, d.bat_capacity_c, lo[1]) {
+    match pmp_soc_rate(u, r, d.bat_capacity_c, lo_power) {
         Some(rate) if !pmp_leaves_window(d, soc, rate, dt) => {}
         _ => return 0,
     }
@@ -261,9 +299,8 @@ pub fn pmp_sweep_probe(
     params: &SweepParamsGpu,
     lanes: u32,
     designs: &[DesignGpu],
-    steps: &[StepGpu],
     table: &[[f32; 2]],
-    step_info: &[[f32; 4]],
+    march_info: &[[f32; MARCH_INFO_WORDS]],
     probe: &ProbeGpu,
     state: &ProbeStateGpu,
 ) -> ProbeStateGpu {
@@ -286,27 +323,37 @@ pub fn pmp_sweep_probe(
         Vec::with_capacity(nl),
     );
     while k < params.step_end as usize && stuck < 0 {
-        let dt = steps[k].dt_s;
         let row_index = probe.design as usize * n_steps + k;
-        let info = step_info[row_index];
+        // The step's march info: dt, then step_info's last three, the staircase's ends.
+        let mi = &march_info[row_index];
+        let dt = mi[0];
+        let info = [0.0, mi[1], mi[2], mi[3]];
+        let (lo_power, hi) = (mi[4], [mi[5], mi[6]]);
         let u = battery_ocv(d, soc);
         let r = battery_resistance(d, soc);
-        // Every admissible candidate, the front's staircase, or the staircase and the
-        // candidates within the band (which lie `gap` entries on, at the end of its room).
+        // Every admissible candidate, the front's staircase, the staircase and the candidates
+        // within the band (which lie `gap` entries on, at the end of its room), or the
+        // staircase's hull (right after it).
         let mut at = row_index * per_step;
         let mut n = info[1] as usize;
         let mut n1 = n;
         let mut gap = 0;
-        let n_strict = info[2] as usize;
+        let (n_strict, n_near, n_hull) = step_info_front(&info);
+        let (n_strict, n_near, n_hull) = (n_strict as usize, n_near as usize, n_hull as usize);
         if n_strict > 0 {
-            let use_front = pmp_front_use(d, soc, lambda, u, r, dt, table[at + n_slots], probe);
+            let use_front = pmp_front_use(d, soc, lambda, u, r, dt, lo_power, probe);
             if use_front > 0 {
                 at += n_slots;
                 n = n_strict;
                 n1 = n;
                 if use_front == 2 {
-                    n = n_strict + info[3] as usize;
+                    n = n_strict + n_near;
                     gap = params.front_capacity as usize - n;
+                } else if n_hull > 0 && pmp_hull_use(d, soc, lambda, u, r, dt, lo_power, hi, probe)
+                {
+                    at += n_strict;
+                    n = n_hull;
+                    n1 = n;
                 }
             }
         }
@@ -405,9 +452,8 @@ pub fn pmp_sweep(
     params: &SweepParamsGpu,
     lanes: u32,
     designs: &[DesignGpu],
-    steps: &[StepGpu],
     table: &[[f32; 2]],
-    step_info: &[[f32; 4]],
+    march_info: &[[f32; MARCH_INFO_WORDS]],
     probes: &[ProbeGpu],
 ) -> Vec<ProbeStateGpu> {
     let whole = SweepParamsGpu {
@@ -421,7 +467,7 @@ pub fn pmp_sweep(
                 ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0);
             while st.next_step < whole.step_end && st.stuck_step < 0 {
                 let before = st.next_step;
-                st = pmp_sweep_probe(&whole, lanes, designs, steps, table, step_info, p, &st);
+                st = pmp_sweep_probe(&whole, lanes, designs, table, march_info, p, &st);
                 assert!(
                     st.next_step > before || st.stuck_step >= 0,
                     "loop budget {} is less than one step needs",
@@ -511,9 +557,10 @@ mod tests {
     use crate::control::candidates::cycle_candidates;
     use crate::control::pmp::{pmp_march, BatteryModel, Tie};
     use crate::control::OptimalParams;
-    use crate::cpu::candidate_table::candidate_table;
+    use crate::cpu::candidate_table::{candidate_march_info, candidate_table};
     use crate::design::Design;
     use crate::layout::candidate_slots;
+    use crate::layout::{StepGpu, STEP_INFO_HULL_UNIT};
     use crate::model::Vehicle;
 
     /// The f32 twin marches like the f64 reference: same fuel and final SOC at the same
@@ -547,16 +594,32 @@ mod tests {
                 assert_eq!(info[k][1] as usize, st.candidates.len());
                 assert!(info[k][2] <= info[k][1]);
             }
-            // The same table with every admissible candidate searched at every step.
+            // The same table with every admissible candidate searched at every step, and with
+            // the staircase searched where the hull would be.
             let all: Vec<[f32; 4]> = info.iter().map(|i| [i[0], i[1], 0.0, 0.0]).collect();
+            let no_hull: Vec<[f32; 4]> = info
+                .iter()
+                .map(|i| [i[0], i[1], i[2], (i[3] as u32 % STEP_INFO_HULL_UNIT) as f32])
+                .collect();
+            let gsteps: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
+            let march = |info: &[[f32; 4]]| candidate_march_info(&gsteps, &table, info, n_slots);
+            let (all, no_hull, info_all) = (march(&all), march(&no_hull), info.clone());
+            let info = march(&info);
+            let hulls = info_all
+                .iter()
+                .filter(|i| i[3] >= STEP_INFO_HULL_UNIT as f32)
+                .count();
+            // Most steps have a hull (98 % with 5 strings; 85 % with 2, whose small pack draws
+            // some steps' powers beyond its voltage limit at the hull's R/U²).
+            assert!(hulls * 100 >= info_all.len() * 80, "{hulls} hulls");
             // Nearly every step has a front, far shorter than its candidates.
-            let fronts = info.iter().filter(|i| i[2] > 0.0).count();
+            let fronts = info_all.iter().filter(|i| i[2] > 0.0).count();
             assert!(
-                fronts * 100 >= info.len() * 95,
+                fronts * 100 >= info_all.len() * 95,
                 "{fronts} of {} steps",
-                info.len()
+                info_all.len()
             );
-            let (sum_adm, sum_front) = info
+            let (sum_adm, sum_front) = info_all
                 .iter()
                 .fold((0.0, 0.0), |(a, f), i| (a + i[1], f + i[2]));
             assert!(sum_front * 3.0 < sum_adm, "{sum_front} of {sum_adm}");
@@ -576,7 +639,6 @@ mod tests {
                 ..bytemuck::Zeroable::zeroed()
             };
             let designs = [DesignGpu::from_vehicle(&v)];
-            let gsteps: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
             // At λ0 = −0.7 SOC rides its ceiling, where the window shuts out the front's
             // charging end and every admissible candidate is searched.
             for lambda0 in [-0.6, -0.656, -0.7] {
@@ -602,9 +664,12 @@ mod tests {
                     tie_soc: 0.7,
                     tie_band_kg_s: 1e-9,
                 };
-                let g = pmp_sweep(&params, 8, &designs, &gsteps, &table, &info, &[probe])[0];
+                let g = pmp_sweep(&params, 8, &designs, &table, &info, &[probe])[0];
                 // Marching the front chooses what marching every candidate chooses.
-                let full = pmp_sweep(&params, 8, &designs, &gsteps, &table, &all, &[probe])[0];
+                let full = pmp_sweep(&params, 8, &designs, &table, &all, &[probe])[0];
+                // The hull chooses what the staircase chooses.
+                let stair = pmp_sweep(&params, 8, &designs, &table, &no_hull, &[probe])[0];
+                assert_eq!(g, stair, "strings {strings} λ {lambda0}: hull vs staircase");
                 // A small loop budget (the march in many parts) changes nothing, nor does the
                 // number of lanes the entries are split over (one lane: a scan in order).
                 let small = SweepParamsGpu {
@@ -612,8 +677,7 @@ mod tests {
                     ..params
                 };
                 for lanes in [1, 3, 8, 32] {
-                    let parts =
-                        pmp_sweep(&small, lanes, &designs, &gsteps, &table, &info, &[probe])[0];
+                    let parts = pmp_sweep(&small, lanes, &designs, &table, &info, &[probe])[0];
                     assert_eq!(parts, g, "{lanes} lanes");
                 }
                 assert!(
@@ -630,9 +694,9 @@ mod tests {
                         tie_band_kg_s: 1e-6,
                         ..probe
                     };
-                    let a = pmp_sweep(&params, 8, &designs, &gsteps, &table, &info, &[wide])[0];
-                    let b = pmp_sweep(&params, 8, &designs, &gsteps, &table, &all, &[wide])[0];
-                    let one = pmp_sweep(&params, 1, &designs, &gsteps, &table, &info, &[wide])[0];
+                    let a = pmp_sweep(&params, 8, &designs, &table, &info, &[wide])[0];
+                    let b = pmp_sweep(&params, 8, &designs, &table, &all, &[wide])[0];
+                    let one = pmp_sweep(&params, 1, &designs, &table, &info, &[wide])[0];
                     assert_eq!(a, one, "tie {tie_soc}: lanes");
                     assert!(
                         (a.fuel_kg / b.fuel_kg - 1.0).abs() < 1e-4 && (a.soc - b.soc).abs() < 1e-6,
