@@ -2,10 +2,10 @@
 // candidates side by side (so that they read neighbouring entries and loop alike) and agreeing
 // on the least H with subgroup reductions. Marches the probe from its state's
 // next_step toward params.step_end over the candidate front of each step of the design's table
-// (shaders/candidate_table.wgsl: the staircase's step_info.z entries from entry n_slots of the
-// step's region, with those within the band at the end of the front's room where ties need
-// them, or the staircase's hull right after it where that suffices; the step_info.y admissible
-// candidates from its start where the front does not suffice),
+// (shaders/candidate_table.wgsl, as the step's march info counts them: the staircase's entries
+// from entry n_slots of the step's region, with those within the band at the end of the front's
+// room where ties need them, or the staircase's hull right after it where that suffices; the
+// admissible candidates from its start where the front does not suffice),
 // stopping before a step that would take its loops past params.loop_budget (llvmpipe silently
 // ends an invocation's loops after 65 535 iterations); the host dispatches again until every
 // probe is through. Each step it applies the candidate of least
@@ -269,24 +269,25 @@ fn main(
         // The step's march info, a word a lane (or all by one lane).
         let mi = MARCH_INFO_WORDS * row;
         var dt = 0.0;
-        var info = vec4<f32>(0.0);
+        // (admissible candidates, staircase, step_info.w)
+        var counts = vec3<f32>(0.0);
         var lo_power = 0.0;
         var hi = vec2<f32>(0.0);
         if wide {
             let word = march_info[mi + sid];
             dt = subgroupBroadcast(word, 0u);
-            info = vec4<f32>(0.0, subgroupBroadcast(word, 1u), subgroupBroadcast(word, 2u), subgroupBroadcast(word, 3u));
+            counts = vec3<f32>(subgroupBroadcast(word, 1u), subgroupBroadcast(word, 2u), subgroupBroadcast(word, 3u));
             lo_power = subgroupBroadcast(word, 4u);
             hi = vec2<f32>(subgroupBroadcast(word, 5u), subgroupBroadcast(word, 6u));
         } else {
             if lane == 0u {
                 dt = march_info[mi];
-                info = vec4<f32>(0.0, march_info[mi + 1u], march_info[mi + 2u], march_info[mi + 3u]);
+                counts = vec3<f32>(march_info[mi + 1u], march_info[mi + 2u], march_info[mi + 3u]);
                 lo_power = march_info[mi + 4u];
                 hi = vec2<f32>(march_info[mi + 5u], march_info[mi + 6u]);
             }
             dt = subgroupBroadcastFirst(dt);
-            info = subgroupBroadcastFirst(info);
+            counts = subgroupBroadcastFirst(counts);
             lo_power = subgroupBroadcastFirst(lo_power);
             hi = subgroupBroadcastFirst(hi);
         }
@@ -296,12 +297,12 @@ fn main(
         // within the band (which lie `gap` entries on, at the end of its room), or the
         // staircase's hull (right after it).
         var at = region;
-        var n = u32(info.y);
+        var n = u32(counts.x);
         var n1 = n;
         var gap = 0u;
-        let n_strict = u32(info.z);
-        let n_near = u32(info.w) % STEP_INFO_HULL_UNIT;
-        let n_hull = u32(info.w) / STEP_INFO_HULL_UNIT;
+        let n_strict = u32(counts.y);
+        let n_near = u32(counts.z) % STEP_INFO_HULL_UNIT;
+        let n_hull = u32(counts.z) / STEP_INFO_HULL_UNIT;
         if n_strict > 0u {
             let use_front = pmp_front_use(d, soc, lambda, u, r, dt, lo_power, probe);
             if use_front > 0u {

@@ -102,6 +102,17 @@ impl SweepStats {
     }
 }
 
+/// The bindings of `candidate_table`: params, designs, steps, then the table, step info and
+/// march info it writes.
+pub const TABLE_BINDINGS: &[Binding] = &[
+    Binding::Uniform,
+    Binding::ReadOnlyStorage,
+    Binding::ReadOnlyStorage,
+    Binding::Storage,
+    Binding::Storage,
+    Binding::Storage,
+];
+
 impl GpuSweep {
     pub fn new(ctx: GpuContext) -> Result<GpuSweep> {
         GpuSweep::with_march_source(ctx, &kernel_source("pmp_sweep"))
@@ -122,14 +133,7 @@ impl GpuSweep {
             "candidate_table",
             &kernel_source("candidate_table"),
             "main",
-            &[
-                Uniform,
-                ReadOnlyStorage,
-                ReadOnlyStorage,
-                Storage,
-                Storage,
-                Storage,
-            ],
+            TABLE_BINDINGS,
         )
         .map_err(gpu_err)?;
         let sweep_kernel = ComputeKernel::new(

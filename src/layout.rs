@@ -366,9 +366,15 @@ pub const MARCH_INFO_WORDS: usize = 8;
 
 /// A step's front from its `step_info`: (staircase, within the band, hull) candidates.
 pub fn step_info_front(info: &[f32; 4]) -> (u32, u32, u32) {
-    let w = info[3] as u32;
+    front_counts(info[2], info[3])
+}
+
+/// (staircase, within the band, hull) candidates from a step's staircase count and
+/// `step_info.w` (as `step_info` and the march info hold them).
+pub fn front_counts(strict: f32, w: f32) -> (u32, u32, u32) {
+    let w = w as u32;
     (
-        info[2] as u32,
+        strict as u32,
         w % STEP_INFO_HULL_UNIT,
         w / STEP_INFO_HULL_UNIT,
     )

@@ -7,8 +7,7 @@ use hevx::cpu::candidate_table::candidate_table;
 use hevx::cycle;
 use hevx::design::Design;
 use hevx::gpu::kernel::{
-    output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, Binding,
-    ComputeKernel,
+    output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, ComputeKernel,
 };
 use hevx::layout::{
     candidate_slots, kernel_source, step_entries, DesignGpu, StepGpu, SweepParamsGpu,
@@ -49,20 +48,12 @@ fn device_table(
         build_front: u32::from(build_front),
         ..bytemuck::Zeroable::zeroed()
     };
-    use Binding::*;
     let k = ComputeKernel::new(
         ctx,
         "candidate_table",
         &kernel_source("candidate_table"),
         "main",
-        &[
-            Uniform,
-            ReadOnlyStorage,
-            ReadOnlyStorage,
-            Storage,
-            Storage,
-            Storage,
-        ],
+        hevx::backend::TABLE_BINDINGS,
     )
     .unwrap();
     let pb = uniform_buffer(ctx, "p", &params);

@@ -298,13 +298,15 @@ pub fn candidate_front(
 
 /// One step into `out` (its region: `n_slots + FRONT_CAPACITY` entries); returns
 /// (least unmet torque N·m, admissible candidates, the front's staircase, the front's
-/// candidates within the band + [`STEP_INFO_HULL_UNIT`] × its hull's).
+/// candidates within the band + [`STEP_INFO_HULL_UNIT`] × its hull's). `kappa`: the design's
+/// [`candidate_hull_kappa`].
 pub fn candidate_table_step(
     v: &Vehicle,
     s: &Step,
     n_ratios: u32,
     n_torques: u32,
     build_front: bool,
+    kappa: f32,
     out: &mut [[f32; 2]],
 ) -> [f32; 4] {
     let n_slots = candidate_slots(n_ratios, n_torques) as usize;
@@ -325,7 +327,6 @@ pub fn candidate_table_step(
     }
     let (strict, near, hull) = if build_front {
         let (packed, rest) = out.split_at_mut(n_slots);
-        let kappa = candidate_hull_kappa(&DesignGpu::from_vehicle(v));
         candidate_front(
             &packed[..count],
             &mut rest[..FRONT_CAPACITY as usize],
@@ -382,10 +383,11 @@ pub fn candidate_table(
 ) -> (Vec<[f32; 2]>, Vec<[f32; 4]>) {
     let per_step = step_entries(candidate_slots(n_ratios, n_torques)) as usize;
     let mut table = vec![[-1.0f32, 0.0]; steps.len() * per_step];
+    let kappa = candidate_hull_kappa(&DesignGpu::from_vehicle(v));
     let info = steps
         .iter()
         .zip(table.chunks_mut(per_step))
-        .map(|(s, row)| candidate_table_step(v, s, n_ratios, n_torques, build_front, row))
+        .map(|(s, row)| candidate_table_step(v, s, n_ratios, n_torques, build_front, kappa, row))
         .collect();
     (table, info)
 }

@@ -4,7 +4,7 @@
 //! `control::pmp::pmp_march`; this twin shows what the kernel computes, bit for bit in intent.)
 
 use crate::layout::{
-    step_info_front, DesignGpu, ProbeGpu, ProbeStateGpu, SweepParamsGpu, MARCH_INFO_WORDS,
+    front_counts, DesignGpu, ProbeGpu, ProbeStateGpu, SweepParamsGpu, MARCH_INFO_WORDS,
 };
 
 fn battery_ocv(d: &DesignGpu, soc: f32) -> f32 {
@@ -324,10 +324,9 @@ pub fn pmp_sweep_probe(
     );
     while k < params.step_end as usize && stuck < 0 {
         let row_index = probe.design as usize * n_steps + k;
-        // The step's march info: dt, then step_info's last three, the staircase's ends.
+        // The step's march info: dt, the counts of step_info, the staircase's ends.
         let mi = &march_info[row_index];
         let dt = mi[0];
-        let info = [0.0, mi[1], mi[2], mi[3]];
         let (lo_power, hi) = (mi[4], [mi[5], mi[6]]);
         let u = battery_ocv(d, soc);
         let r = battery_resistance(d, soc);
@@ -335,10 +334,10 @@ pub fn pmp_sweep_probe(
         // within the band (which lie `gap` entries on, at the end of its room), or the
         // staircase's hull (right after it).
         let mut at = row_index * per_step;
-        let mut n = info[1] as usize;
+        let mut n = mi[1] as usize;
         let mut n1 = n;
         let mut gap = 0;
-        let (n_strict, n_near, n_hull) = step_info_front(&info);
+        let (n_strict, n_near, n_hull) = front_counts(mi[2], mi[3]);
         let (n_strict, n_near, n_hull) = (n_strict as usize, n_near as usize, n_hull as usize);
         if n_strict > 0 {
             let use_front = pmp_front_use(d, soc, lambda, u, r, dt, lo_power, probe);
