@@ -15,13 +15,16 @@
 
 @group(0) @binding(0) var<uniform> params: SweepParamsGpu;
 @group(0) @binding(1) var<storage, read> designs: array<DesignGpu>;
-// The candidate table: (fuel kg/s, battery power W) per entry.
-@group(0) @binding(2) var<storage, read> table: array<vec2<f32>>;
+// The candidate table: (fuel kg/s, battery power W) per entry, as a texel table (rg32float;
+// see texel_at): llvmpipe fetches texels of differing addresses across its SIMD vector several
+// times faster than it loads them from a storage buffer (lane by lane, through memory).
+@group(0) @binding(2) var table: texture_2d<f32>;
 @group(0) @binding(3) var<storage, read> probes: array<ProbeGpu>;
 @group(0) @binding(4) var<storage, read_write> states: array<ProbeStateGpu>;
 // MARCH_INFO_WORDS words a step (candidate_table.wgsl): dt, admissible candidates, staircase,
-// step_info.w, the staircase's least power, its most power's fuel and power, 0.
-@group(0) @binding(5) var<storage, read> march_info: array<f32>;
+// step_info.w, the staircase's least power, its most power's fuel and power, 0; two
+// rgba32float texels of a texel table.
+@group(0) @binding(5) var march_info: texture_2d<f32>;
 
 
 // dSOC/dt for terminal power p at (U, R), 1/s; ok = false beyond the voltage limit.
@@ -62,6 +65,12 @@ fn pmp_entry(at: u32, s: u32, n1: u32, gap: u32) -> u32 {
     }
     return at + s + gap;
 }
+
+// Entry `e` of the candidate table: (fuel kg/s, battery power W).
+fn pmp_table(e: u32) -> vec2<f32> {
+    return texel_at(table, e).xy;
+}
+
 
 // The least and second-least H of a set of entries, and the entry of the least.
 struct PmpLeast2 {
@@ -237,7 +246,6 @@ fn main(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_subgroups) n_sub: u32,
     @builtin(subgroup_id) sub: u32,
-    @builtin(subgroup_invocation_id) sid: u32,
 ) {
     let pi = (wg.x + wg.y * params.row_stride) * n_sub + sub;
     if pi >= params.n_probes {
@@ -245,11 +253,6 @@ fn main(
     }
     let lane = subgroupExclusiveAdd(1u);
     let lanes = subgroupAdd(1u);
-    // Whether the subgroup's invocations 0..7 are this probe's lanes: then each reads one word
-    // of a step's march info, which the others take by broadcast (a software adapter loops
-    // over the lanes for every load whose address may differ among them: one load of all the
-    // lanes beats several of one).
-    let wide = lanes == MARCH_INFO_WORDS && subgroupMax(sid) == MARCH_INFO_WORDS - 1u;
     let probe = probes[pi];
     let d = designs[probe.design];
     let st0 = states[pi];
@@ -266,31 +269,14 @@ fn main(
         }
         let row = probe.design * params.n_steps + k;
         let region = row * (params.n_slots + params.front_capacity);
-        // The step's march info, a word a lane (or all by one lane).
-        let mi = MARCH_INFO_WORDS * row;
-        var dt = 0.0;
-        // (admissible candidates, staircase, step_info.w)
-        var counts = vec3<f32>(0.0);
-        var lo_power = 0.0;
-        var hi = vec2<f32>(0.0);
-        if wide {
-            let word = march_info[mi + sid];
-            dt = subgroupBroadcast(word, 0u);
-            counts = vec3<f32>(subgroupBroadcast(word, 1u), subgroupBroadcast(word, 2u), subgroupBroadcast(word, 3u));
-            lo_power = subgroupBroadcast(word, 4u);
-            hi = vec2<f32>(subgroupBroadcast(word, 5u), subgroupBroadcast(word, 6u));
-        } else {
-            if lane == 0u {
-                dt = march_info[mi];
-                counts = vec3<f32>(march_info[mi + 1u], march_info[mi + 2u], march_info[mi + 3u]);
-                lo_power = march_info[mi + 4u];
-                hi = vec2<f32>(march_info[mi + 5u], march_info[mi + 6u]);
-            }
-            dt = subgroupBroadcastFirst(dt);
-            counts = subgroupBroadcastFirst(counts);
-            lo_power = subgroupBroadcastFirst(lo_power);
-            hi = subgroupBroadcastFirst(hi);
-        }
+        // The step's march info: dt, (admissible candidates, staircase, step_info.w), the
+        // staircase's least power and its most-power entry.
+        let m0 = texel_at(march_info, 2u * row);
+        let m1 = texel_at(march_info, 2u * row + 1u);
+        let dt = m0.x;
+        let counts = m0.yzw;
+        let lo_power = m1.x;
+        let hi = m1.yz;
         let u = battery_ocv(d, soc);
         let r = battery_resistance(d, soc);
         // Every admissible candidate, the front's staircase, the staircase and the candidates
@@ -326,7 +312,7 @@ fn main(
         let none = PmpLeast2(INF, INF, 0u);
         var a = PmpLeast(none, none);
         for (var s = lane; s < n; s += lanes) {
-            a = pmp_least_fold(a, d, table[pmp_entry(at, s, n1, gap)], s, u, r, soc, lambda, dt);
+            a = pmp_least_fold(a, d, pmp_table(pmp_entry(at, s, n1, gap)), s, u, r, soc, lambda, dt);
         }
         var least = pmp_least2_reduce(a.win, lane);
         let use_window = least.h < INF;
@@ -349,15 +335,11 @@ fn main(
         if ties {
             var t = PmpTie(best, 0.0, false);
             for (var s = lane; s < n; s += lanes) {
-                t = pmp_tie_fold(t, d, table[pmp_entry(at, s, n1, gap)], s, u, r, w);
+                t = pmp_tie_fold(t, d, pmp_table(pmp_entry(at, s, n1, gap)), s, u, r, w);
             }
             best = pmp_tie_reduce(t, w.up).best;
         }
-        var c = vec2<f32>(0.0);
-        if lane == 0u {
-            c = table[pmp_entry(at, best, n1, gap)];
-        }
-        c = subgroupBroadcastFirst(c);
+        let c = pmp_table(pmp_entry(at, best, n1, gap));
         fuel += c.x * dt;
         energy += c.y * dt;
         lambda += dt * pmp_costate_rate(d, soc, lambda, c.y);

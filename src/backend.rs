@@ -20,7 +20,7 @@ use crate::evaluate::{evaluate_designs, EvalRecord};
 use crate::gpu::device::{gpu_context, AdapterChoice, GpuContext, GpuError};
 use crate::gpu::kernel::{
     max_items_per_binding, output_buffer, read_buffer, storage_buffer, uniform_buffer,
-    workgroups_for, Binding, ComputeKernel,
+    workgroups_for, Binding, Bound, ComputeKernel, TexelTable, TEXEL_ROW,
 };
 use crate::layout::{
     candidate_slots, kernel_source, march_loop_budget, march_segments, step_entries, DesignGpu,
@@ -47,6 +47,7 @@ const WORKGROUP: u32 = 64;
 /// Workgroup size of `pmp_sweep` (its `@workgroup_size`): each of its subgroups marches one
 /// probe; on lavapipe (8 lanes) and most GPUs (32 or more) a workgroup is one subgroup.
 const SWEEP_WORKGROUP: u32 = 8;
+
 /// Most designs in the device pool, whatever the binding limit allows (keeps memory bounded).
 const MAX_BATCH: usize = 4096;
 
@@ -144,10 +145,10 @@ impl GpuSweep {
             &[
                 Uniform,
                 ReadOnlyStorage,
-                ReadOnlyStorage,
+                Texture,
                 ReadOnlyStorage,
                 Storage,
-                ReadOnlyStorage,
+                Texture,
             ],
         )
         .map_err(gpu_err)?;
@@ -225,7 +226,15 @@ impl GpuSweep {
     pub fn batch_size(&self, n_steps: usize, n_slots: u32) -> usize {
         let per_design = n_steps as u64 * u64::from(step_entries(n_slots)) * 8;
         let by_limit = max_items_per_binding(&self.ctx, per_design) as usize;
-        by_limit.clamp(1, self.max_batch)
+        by_limit
+            .min(self.designs_per_texel_table(n_steps, n_slots))
+            .clamp(1, self.max_batch)
+    }
+
+    /// Designs whose candidate tables one texel table holds (the march reads them as one).
+    fn designs_per_texel_table(&self, n_steps: usize, n_slots: u32) -> usize {
+        let texels = u64::from(self.ctx.limits.max_texture_dimension_2d) * u64::from(TEXEL_ROW);
+        (texels / (n_steps as u64 * u64::from(step_entries(n_slots))).max(1)) as usize
     }
 
     /// One cycle: a pool of `batch_size` design slots on the device. Each round marches one
@@ -253,29 +262,41 @@ impl GpuSweep {
         let gsteps: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
         let n_slots = candidate_slots(opt.ratios, opt.torques);
         let per_design = n_steps as u64 * u64::from(step_entries(n_slots)) * 8;
-        if max_items_per_binding(ctx, per_design) == 0 {
+        if max_items_per_binding(ctx, per_design) == 0
+            || self.designs_per_texel_table(n_steps, n_slots) == 0
+        {
             return Err(HevxError::Invalid(format!(
-                "cycle `{}`: one design's candidate table ({} steps, {:.0} MiB) exceeds the adapter's storage-binding limit ({} MiB); use --backend cpu or a shorter cycle",
+                "cycle `{}`: one design's candidate table ({} steps, {:.0} MiB) exceeds the adapter's storage-binding limit ({} MiB) or its largest texture ({} rows of {TEXEL_ROW} texels); use --backend cpu or a shorter cycle",
                 c.name,
                 n_steps,
                 per_design as f64 / 1048576.0,
-                ctx.limits.max_storage_buffer_binding_size.min(ctx.limits.max_buffer_size) / 1048576
+                ctx.limits.max_storage_buffer_binding_size.min(ctx.limits.max_buffer_size) / 1048576,
+                ctx.limits.max_texture_dimension_2d
             )));
         }
         let pool = self.batch_size(n_steps, n_slots).min(designs.len());
         let steps_buf = storage_buffer(ctx, "steps", &gsteps);
         let designs_buf = storage_buffer(ctx, "designs", &vec![DesignGpu::zeroed(); pool]);
-        let table_buf = output_buffer(
+        // The tables are written to buffers and copied into texel tables for the march.
+        let design_entries = n_steps as u64 * u64::from(step_entries(n_slots));
+        let table_tex = TexelTable::new(
             ctx,
             "candidate table",
-            (pool * n_steps) as u64 * u64::from(step_entries(n_slots)) * 8,
-        );
+            wgpu::TextureFormat::Rg32Float,
+            pool as u64 * design_entries,
+        )
+        .map_err(gpu_err)?;
+        let table_buf = output_buffer(ctx, "candidate table", table_tex.buffer_bytes());
         let info_buf = output_buffer(ctx, "step info", (pool * n_steps) as u64 * 16);
-        let march_buf = output_buffer(
+        let design_march_texels = (n_steps * MARCH_INFO_WORDS / 4) as u64;
+        let march_tex = TexelTable::new(
             ctx,
             "march info",
-            (pool * n_steps * MARCH_INFO_WORDS) as u64 * 4,
-        );
+            wgpu::TextureFormat::Rgba32Float,
+            pool as u64 * design_march_texels,
+        )
+        .map_err(gpu_err)?;
+        let march_buf = output_buffer(ctx, "march info", march_tex.buffer_bytes());
         let table_wg = workgroups_for(ctx, n_steps as u32, WORKGROUP).map_err(gpu_err)?;
         let distance_m: f64 = steps.iter().map(|s| s.v_mean_mps * s.dt_s).sum();
 
@@ -342,6 +363,20 @@ impl GpuSweep {
                 self.table_kernel
                     .dispatch_sequence(ctx, &sets, table_wg)
                     .map_err(gpu_err)?;
+                for &k in &filled {
+                    let k = k as u64;
+                    table_tex
+                        .copy_from(ctx, &table_buf, k * design_entries, design_entries)
+                        .map_err(gpu_err)?;
+                    march_tex
+                        .copy_from(
+                            ctx,
+                            &march_buf,
+                            k * design_march_texels,
+                            design_march_texels,
+                        )
+                        .map_err(gpu_err)?;
+                }
                 let info: Vec<[f32; 4]> =
                     read_buffer(ctx, &info_buf, pool * n_steps).map_err(gpu_err)?;
                 for &k in &filled {
@@ -418,8 +453,8 @@ impl GpuSweep {
             let t0 = std::time::Instant::now();
             let (results, dispatched) = self.run_probes(
                 &designs_buf,
-                &table_buf,
-                &march_buf,
+                &table_tex,
+                &march_tex,
                 &probes,
                 &start,
                 &front,
@@ -500,14 +535,32 @@ impl GpuSweep {
         let ctx = &self.ctx;
         let n_slots = candidate_slots(opt.ratios, opt.torques);
         let d = storage_buffer(ctx, "designs", designs);
-        let t = storage_buffer(ctx, "table", table);
         let march = crate::cpu::candidate_table::candidate_march_info(
             steps,
             table,
             step_info,
             n_slots as usize,
         );
-        let i = storage_buffer(ctx, "march info", &march);
+        let upload = |label: &str, format, bytes: &[u8], texels: u64| {
+            let tex = TexelTable::new(ctx, label, format, texels).map_err(gpu_err)?;
+            let mut padded = bytes.to_vec();
+            padded.resize(tex.buffer_bytes() as usize, 0);
+            let buf = storage_buffer(ctx, label, &padded);
+            tex.copy_from(ctx, &buf, 0, texels).map_err(gpu_err)?;
+            Ok::<TexelTable, HevxError>(tex)
+        };
+        let t = upload(
+            "table",
+            wgpu::TextureFormat::Rg32Float,
+            bytemuck::cast_slice(table),
+            table.len() as u64,
+        )?;
+        let i = upload(
+            "march info",
+            wgpu::TextureFormat::Rgba32Float,
+            bytemuck::cast_slice(&march),
+            (march.len() * MARCH_INFO_WORDS / 4) as u64,
+        )?;
         let n_steps = steps.len();
         let mut front = vec![0u32; n_steps];
         for p in probes {
@@ -534,8 +587,8 @@ impl GpuSweep {
     fn run_probes(
         &self,
         designs_buf: &wgpu::Buffer,
-        table_buf: &wgpu::Buffer,
-        march_buf: &wgpu::Buffer,
+        table: &TexelTable,
+        march_info: &TexelTable,
         probes: &[ProbeGpu],
         start: &[ProbeStateGpu],
         front: &[u32],
@@ -559,13 +612,13 @@ impl GpuSweep {
         let states_buf = storage_buffer(ctx, "probe states", start);
         let p = self.params(n_steps, opt, n_slots, 0, probes.len(), wg[0]);
         let params_buf = uniform_buffer(ctx, "sweep params", &p);
-        let set = vec![
-            &params_buf,
-            designs_buf,
-            table_buf,
-            &probes_buf,
-            &states_buf,
-            march_buf,
+        let set: Vec<Bound> = vec![
+            (&params_buf).into(),
+            designs_buf.into(),
+            table.into(),
+            (&probes_buf).into(),
+            (&states_buf).into(),
+            march_info.into(),
         ];
         let mut dispatches = march_segments(front, self.loop_budget(), min_lanes).len() + 1;
         let mut behind_at = 0u32;
@@ -573,7 +626,7 @@ impl GpuSweep {
         loop {
             dispatched += dispatches;
             self.sweep_kernel
-                .dispatch_repeated(ctx, &set, wg, dispatches as u32)
+                .dispatch_repeated_bound(ctx, &set, wg, dispatches as u32)
                 .map_err(gpu_err)?;
             let states: Vec<ProbeStateGpu> =
                 read_buffer(ctx, &states_buf, probes.len()).map_err(gpu_err)?;

@@ -359,7 +359,7 @@ pub const HULL_MAX: u32 = 64;
 pub const STEP_INFO_HULL_UNIT: u32 = 256;
 
 /// f32 words of a step's march info, what `pmp_sweep` needs of the step before its search,
-/// written by `candidate_table` so that a probe's lanes read it with one load each: (dt s,
+/// written by `candidate_table` and read by the march as two `rgba32float` texels: (dt s,
 /// admissible candidates, staircase, `step_info.w`, the staircase's least power W, its most
 /// power's fuel kg/s and power W, 0). Mirrors `MARCH_INFO_WORDS` in `shaders/shared/layout.wgsl`.
 pub const MARCH_INFO_WORDS: usize = 8;

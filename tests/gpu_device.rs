@@ -261,3 +261,84 @@ fn fallback_adapter_is_software() {
         Err(err) => assert!(matches!(err, GpuError::NoFallbackAdapter { .. }), "{err}"),
     }
 }
+
+/// `out[i] = texel_at(t, first + i).xy` for i < count, with the shared `texel_at`.
+const TEXEL_WGSL: &str = "
+struct Params { first: u32, count: u32, _pad1: u32, _pad2: u32 }
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var t: texture_2d<f32>;
+@group(0) @binding(2) var<storage, read_write> out: array<vec2<f32>>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>,
+        @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = gid.x + gid.y * (nwg.x * 64u);
+    if (i >= params.count) { return; }
+    out[i] = texel_at(t, params.first + i).xy;
+}
+";
+
+/// Reads texels `[first, first + count)` of `table` back through `texel_at`.
+fn read_texels(ctx: &GpuContext, table: &TexelTable, first: u32, count: u32) -> Vec<[f32; 2]> {
+    let shared: Vec<&str> = hevx::layout::SHARED_WGSL.iter().map(|(_, s)| *s).collect();
+    let source = assemble(&shared, TEXEL_WGSL);
+    let kernel = ComputeKernel::new(
+        ctx,
+        "texels",
+        &source,
+        "main",
+        &[Binding::Uniform, Binding::Texture, Binding::Storage],
+    )
+    .expect("the texel kernel builds");
+    let params = uniform_buffer(ctx, "params", &[first, count, 0, 0]);
+    let out = output_buffer(ctx, "out", u64::from(count) * 8);
+    let bound = [(&params).into(), table.into(), (&out).into()];
+    kernel
+        .dispatch_repeated_bound(ctx, &bound, workgroups_for(ctx, count, 64).unwrap(), 1)
+        .expect("dispatch");
+    read_buffer(ctx, &out, count as usize).expect("read back")
+}
+
+/// A texel table holds texel e of its buffer at (e mod TEXEL_ROW, e / TEXEL_ROW), which the
+/// shared texel_at reads back; a copy of a range takes the rows that hold it, and no others.
+#[test]
+fn texel_table_reads_back_what_its_buffer_holds() {
+    let Some(ctx) = context() else { return };
+    let texels = 2 * TEXEL_ROW as usize + 300;
+    let table = TexelTable::new(&ctx, "t", wgpu::TextureFormat::Rg32Float, texels as u64)
+        .expect("the table fits");
+    assert_eq!(table.rows, 3);
+    assert_eq!(table.buffer_bytes(), 3 * u64::from(TEXEL_ROW) * 8);
+    let data: Vec<[f32; 2]> = (0..3 * TEXEL_ROW as usize)
+        .map(|i| [i as f32, -(i as f32) * 0.5])
+        .collect();
+    let buffer = storage_buffer(&ctx, "b", &data);
+    // Texels in row 1 only: rows 0 and 2 stay zero.
+    table
+        .copy_from(&ctx, &buffer, u64::from(TEXEL_ROW) + 10, 20)
+        .expect("copy");
+    let got = read_texels(&ctx, &table, 0, texels as u32);
+    for (e, g) in got.iter().enumerate() {
+        let want = if (TEXEL_ROW as usize..2 * TEXEL_ROW as usize).contains(&e) {
+            data[e]
+        } else {
+            [0.0, 0.0]
+        };
+        assert_eq!(*g, want, "texel {e}");
+    }
+    // All of it.
+    table.copy_from(&ctx, &buffer, 0, texels as u64).expect("copy");
+    let got = read_texels(&ctx, &table, 5, texels as u32 - 5);
+    assert_eq!(got[..], data[5..texels]);
+    // Beyond the table: an error naming the range, not a panic.
+    let err = table
+        .copy_from(&ctx, &buffer, 3 * u64::from(TEXEL_ROW) - 1, 2)
+        .expect_err("beyond the table");
+    assert!(err.to_string().contains("lie beyond"), "{err}");
+    // More rows than the device allows.
+    let too_many = u64::from(ctx.limits.max_texture_dimension_2d) * u64::from(TEXEL_ROW) + 1;
+    let err = TexelTable::new(&ctx, "big", wgpu::TextureFormat::Rg32Float, too_many)
+        .expect_err("too many rows");
+    assert!(err.to_string().contains("max_texture_dimension_2d"), "{err}");
+}

@@ -129,3 +129,12 @@ const STEP_INFO_HULL_UNIT: u32 = 256u;
 // f32 words of a step's march info (see candidate_table.wgsl). Mirrors MARCH_INFO_WORDS in
 // src/layout.rs.
 const MARCH_INFO_WORDS: u32 = 8u;
+// Texels a row of a texel table (a 2-D texture laid out as a storage buffer of its texels,
+// texel e at (e mod TEXEL_ROW, e / TEXEL_ROW)). Mirrors TEXEL_ROW in src/gpu/kernel.rs.
+const TEXEL_ROW: u32 = 8192u;
+const TEXEL_ROW_SHIFT: u32 = 13u;
+
+// Texel `e` of a texel table.
+fn texel_at(t: texture_2d<f32>, e: u32) -> vec4<f32> {
+    return textureLoad(t, vec2<u32>(e & (TEXEL_ROW - 1u), e >> TEXEL_ROW_SHIFT), 0);
+}

@@ -160,6 +160,8 @@ pub struct KeyLimits {
     pub max_compute_invocations_per_workgroup: u32,
     /// Largest `@workgroup_size` x dimension.
     pub max_compute_workgroup_size_x: u32,
+    /// Largest 2-D texture side, texels (a texel table's rows: `gpu::TexelTable`).
+    pub max_texture_dimension_2d: u32,
 }
 
 impl KeyLimits {
@@ -172,6 +174,7 @@ impl KeyLimits {
             max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
             max_compute_invocations_per_workgroup: limits.max_compute_invocations_per_workgroup,
             max_compute_workgroup_size_x: limits.max_compute_workgroup_size_x,
+            max_texture_dimension_2d: limits.max_texture_dimension_2d,
         }
     }
 
@@ -184,6 +187,7 @@ impl KeyLimits {
             max_storage_buffers_per_shader_stage: self.max_storage_buffers_per_shader_stage,
             max_compute_invocations_per_workgroup: self.max_compute_invocations_per_workgroup,
             max_compute_workgroup_size_x: self.max_compute_workgroup_size_x,
+            max_texture_dimension_2d: self.max_texture_dimension_2d,
             ..base
         }
     }

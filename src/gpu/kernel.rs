@@ -33,7 +33,7 @@ use super::device::{capture_errors, GpuContext, GpuError};
 /// Minimum size of every buffer made here, bytes (wgpu rejects zero-sized bindings).
 pub const MIN_BUFFER_BYTES: u64 = 16;
 
-/// How a kernel sees one buffer binding.
+/// How a kernel sees one binding.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Binding {
     /// `var<uniform>`; the buffer needs `UNIFORM` usage (see [`uniform_buffer`]).
@@ -42,6 +42,9 @@ pub enum Binding {
     ReadOnlyStorage,
     /// `var<storage, read_write>`; the buffer needs `STORAGE` usage (see [`output_buffer`]).
     Storage,
+    /// `texture_2d<f32>` read with `textureLoad` (unfilterable float: `rg32float`,
+    /// `rgba32float`); bound as a texture view (see [`TexelTable`]).
+    Texture,
 }
 
 impl Binding {
@@ -50,6 +53,13 @@ impl Binding {
             Binding::Uniform => wgpu::BufferBindingType::Uniform,
             Binding::ReadOnlyStorage => wgpu::BufferBindingType::Storage { read_only: true },
             Binding::Storage => wgpu::BufferBindingType::Storage { read_only: false },
+            Binding::Texture => {
+                return wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                }
+            }
         };
         wgpu::BindingType::Buffer {
             ty,
@@ -62,6 +72,183 @@ impl Binding {
         match self {
             Binding::Uniform => wgpu::BufferUsages::UNIFORM,
             Binding::ReadOnlyStorage | Binding::Storage => wgpu::BufferUsages::STORAGE,
+            Binding::Texture => wgpu::BufferUsages::empty(),
+        }
+    }
+}
+
+/// What one binding of a dispatch is given: a whole buffer or a texture view.
+#[derive(Debug, Clone, Copy)]
+pub enum Bound<'a> {
+    Buffer(&'a wgpu::Buffer),
+    Texture(&'a wgpu::TextureView),
+}
+
+impl<'a> From<&'a wgpu::Buffer> for Bound<'a> {
+    fn from(b: &'a wgpu::Buffer) -> Self {
+        Bound::Buffer(b)
+    }
+}
+
+impl<'a> From<&'a TexelTable> for Bound<'a> {
+    fn from(t: &'a TexelTable) -> Self {
+        Bound::Texture(&t.view)
+    }
+}
+
+/// Texels a row of a [`TexelTable`]: the least `max_texture_dimension_2d` WebGPU guarantees,
+/// a power of two, so that a kernel finds texel `e` at (e mod width, e / width) with a mask
+/// and a shift. Mirrors `TEXEL_ROW` in `shaders/shared/layout.wgsl`.
+pub const TEXEL_ROW: u32 = 8192;
+
+/// A table of texels laid out as a storage buffer of the same texels is: texel `e` at
+/// (e mod [`TEXEL_ROW`], e / [`TEXEL_ROW`]) of a 2-D texture, filled from such a buffer with
+/// [`TexelTable::copy_from`]. A software adapter (llvmpipe) fetches texels of differing
+/// addresses across a SIMD vector much faster than it loads them from a storage buffer, which
+/// it does lane by lane through memory.
+#[derive(Debug)]
+pub struct TexelTable {
+    pub texture: wgpu::Texture,
+    pub view: wgpu::TextureView,
+    /// Bytes a texel.
+    pub texel_bytes: u32,
+    /// Rows of [`TEXEL_ROW`] texels.
+    pub rows: u32,
+}
+
+/// Rows of [`TEXEL_ROW`] texels that hold `texels`, at least one.
+pub fn texel_rows(texels: u64) -> u64 {
+    texels.div_ceil(u64::from(TEXEL_ROW)).max(1)
+}
+
+impl TexelTable {
+    /// A zeroed table of at least `texels` texels of `format` (`Rg32Float` or `Rgba32Float`).
+    ///
+    /// # Errors
+    /// [`GpuError::Dispatch`] when the rows needed exceed `max_texture_dimension_2d`.
+    pub fn new(
+        ctx: &GpuContext,
+        label: &str,
+        format: wgpu::TextureFormat,
+        texels: u64,
+    ) -> Result<TexelTable, GpuError> {
+        let rows = texel_rows(texels);
+        let max = u64::from(ctx.limits.max_texture_dimension_2d);
+        if rows > max {
+            return Err(GpuError::Dispatch {
+                label: label.to_string(),
+                message: format!(
+                    "{texels} texels need {rows} rows of {TEXEL_ROW}, more than max_texture_dimension_2d = {max}"
+                ),
+            });
+        }
+        let texel_bytes = format
+            .block_copy_size(None)
+            .expect("an uncompressed colour format");
+        let (texture, error) = capture_errors(&ctx.device, || {
+            ctx.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width: TEXEL_ROW,
+                    height: rows as u32,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            })
+        });
+        if let Some(error) = error {
+            return Err(GpuError::Dispatch {
+                label: label.to_string(),
+                message: error.to_string(),
+            });
+        }
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        Ok(TexelTable {
+            texture,
+            view,
+            texel_bytes,
+            rows: rows as u32,
+        })
+    }
+
+    /// Bytes of a buffer laid out as the whole table (what [`TexelTable::copy_from`] reads).
+    pub fn buffer_bytes(&self) -> u64 {
+        u64::from(self.rows) * u64::from(TEXEL_ROW) * u64::from(self.texel_bytes)
+    }
+
+    /// Queues a copy of texels `[first, first + count)` of `buffer` (laid out as the table,
+    /// `COPY_SRC`) into the table: the whole rows that hold them. Runs after the work
+    /// submitted before it, before the work submitted after.
+    ///
+    /// # Errors
+    /// [`GpuError::Dispatch`] when the texels lie beyond the table or the buffer, or wgpu
+    /// rejects the copy.
+    pub fn copy_from(
+        &self,
+        ctx: &GpuContext,
+        buffer: &wgpu::Buffer,
+        first: u64,
+        count: u64,
+    ) -> Result<(), GpuError> {
+        let fail = |message: String| GpuError::Dispatch {
+            label: "texel table copy".to_string(),
+            message,
+        };
+        if count == 0 {
+            return Ok(());
+        }
+        let row = u64::from(TEXEL_ROW);
+        let (r0, r1) = (first / row, (first + count).div_ceil(row));
+        let row_bytes = row * u64::from(self.texel_bytes);
+        if r1 > u64::from(self.rows) || r1 * row_bytes > buffer.size() {
+            return Err(fail(format!(
+                "texels {first}..{} lie beyond the table ({} rows) or the buffer ({} bytes)",
+                first + count,
+                self.rows,
+                buffer.size()
+            )));
+        }
+        let ((), error) = capture_errors(&ctx.device, || {
+            let mut encoder = ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("texel table copy"),
+                });
+            encoder.copy_buffer_to_texture(
+                wgpu::TexelCopyBufferInfo {
+                    buffer,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: r0 * row_bytes,
+                        bytes_per_row: Some(row_bytes as u32),
+                        rows_per_image: None,
+                    },
+                },
+                wgpu::TexelCopyTextureInfo {
+                    texture: &self.texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d {
+                        x: 0,
+                        y: r0 as u32,
+                        z: 0,
+                    },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::Extent3d {
+                    width: TEXEL_ROW,
+                    height: (r1 - r0) as u32,
+                    depth_or_array_layers: 1,
+                },
+            );
+            ctx.queue.submit([encoder.finish()]);
+        });
+        match error {
+            Some(error) => Err(fail(error.to_string())),
+            None => Ok(()),
         }
     }
 }
@@ -188,7 +375,11 @@ impl ComputeKernel {
         sets: &[Vec<&wgpu::Buffer>],
         workgroups: [u32; 3],
     ) -> Result<(), GpuError> {
-        let sets: Vec<&[&wgpu::Buffer]> = sets.iter().map(Vec::as_slice).collect();
+        let sets: Vec<Vec<Bound>> = sets
+            .iter()
+            .map(|s| s.iter().map(|&b| Bound::Buffer(b)).collect())
+            .collect();
+        let sets: Vec<&[Bound]> = sets.iter().map(Vec::as_slice).collect();
         self.submit(ctx, &sets, workgroups, 1)
     }
 
@@ -222,7 +413,24 @@ impl ComputeKernel {
         workgroups: [u32; 3],
         times: u32,
     ) -> Result<(), GpuError> {
-        self.submit(ctx, &[buffers], workgroups, times)
+        let bound: Vec<Bound> = buffers.iter().map(|&b| Bound::Buffer(b)).collect();
+        self.submit(ctx, &[&bound], workgroups, times)
+    }
+
+    /// [`ComputeKernel::dispatch_repeated`] with buffers and texture views, as the bindings
+    /// say.
+    ///
+    /// # Errors
+    /// As [`ComputeKernel::dispatch`], and when a buffer is given for a texture binding or a
+    /// texture for a buffer binding.
+    pub fn dispatch_repeated_bound(
+        &self,
+        ctx: &GpuContext,
+        bound: &[Bound],
+        workgroups: [u32; 3],
+        times: u32,
+    ) -> Result<(), GpuError> {
+        self.submit(ctx, &[bound], workgroups, times)
     }
 
     /// Checks every buffer set against the bindings and `workgroups` against the device, then
@@ -231,7 +439,7 @@ impl ComputeKernel {
     fn submit(
         &self,
         ctx: &GpuContext,
-        sets: &[&[&wgpu::Buffer]],
+        sets: &[&[Bound]],
         workgroups: [u32; 3],
         times: u32,
     ) -> Result<(), GpuError> {
@@ -247,12 +455,25 @@ impl ComputeKernel {
                     buffers.len()
                 )));
             }
-            for (i, (buffer, binding)) in buffers.iter().zip(&self.bindings).enumerate() {
-                if !buffer.usage().contains(binding.usage()) {
-                    return Err(fail(format!(
-                        "binding {i} is {binding:?} but its buffer has usage {:?}",
-                        buffer.usage()
-                    )));
+            for (i, (bound, binding)) in buffers.iter().zip(&self.bindings).enumerate() {
+                match (bound, binding) {
+                    (Bound::Texture(_), Binding::Texture) => {}
+                    (Bound::Buffer(buffer), b) if *b != Binding::Texture => {
+                        if !buffer.usage().contains(binding.usage()) {
+                            return Err(fail(format!(
+                                "binding {i} is {binding:?} but its buffer has usage {:?}",
+                                buffer.usage()
+                            )));
+                        }
+                    }
+                    (Bound::Texture(_), b) => {
+                        return Err(fail(format!(
+                            "binding {i} is {b:?} but a texture was given"
+                        )))
+                    }
+                    (Bound::Buffer(_), b) => {
+                        return Err(fail(format!("binding {i} is {b:?} but a buffer was given")))
+                    }
                 }
             }
         }
@@ -272,7 +493,10 @@ impl ComputeKernel {
                         .enumerate()
                         .map(|(i, b)| wgpu::BindGroupEntry {
                             binding: i as u32,
-                            resource: b.as_entire_binding(),
+                            resource: match b {
+                                Bound::Buffer(b) => b.as_entire_binding(),
+                                Bound::Texture(v) => wgpu::BindingResource::TextureView(v),
+                            },
                         })
                         .collect();
                     ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {

@@ -30,7 +30,8 @@ pub use device::{
 };
 pub use kernel::{
     max_items_per_binding, output_buffer, read_buffer, split_workgroups, storage_buffer,
-    uniform_buffer, workgroups_for, Binding, ComputeKernel, MIN_BUFFER_BYTES,
+    texel_rows, uniform_buffer, workgroups_for, Binding, Bound, ComputeKernel, TexelTable,
+    MIN_BUFFER_BYTES, TEXEL_ROW,
 };
 pub use shader::{assemble, validate_wgsl};
 
