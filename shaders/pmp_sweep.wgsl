@@ -227,13 +227,16 @@ fn pmp_tie_reduce(t: PmpTie, up: bool) -> PmpTie {
     return PmpTie(best, rate, true);
 }
 
-// Loop iterations of one step over n entries on `lanes` lanes: pass 1, and pass 2 when `ties`.
+// Loop iterations llvmpipe counts for one step over n entries on `lanes` lanes: the step's
+// own, and each pass's rounds plus one (the vector takes a loop's back edge once more as its
+// last lane leaves, and runs a skipped pass 2 once, masked). Mirrors pmp_step_loops in
+// src/cpu/pmp_sweep.rs.
 fn pmp_step_loops(n: u32, ties: bool, lanes: u32) -> u32 {
     let rounds = (n + lanes - 1u) / lanes;
     if ties {
-        return 1u + 2u * rounds;
+        return 3u + 2u * rounds;
     }
-    return 1u + rounds;
+    return 3u + rounds;
 }
 
 // One subgroup per probe: its lanes search a step's entries side by side (lane l takes

@@ -62,9 +62,6 @@ pub struct GpuSweep {
     sweep_kernel: ComputeKernel,
     /// Largest pool the device's binding limits allow per cycle length, overridable for tests.
     pub max_batch: usize,
-    /// A probe's loop budget a dispatch in place of [`GpuSweep::loop_budget`]'s, for tests of
-    /// march kernel variants.
-    pub loop_budget_override: Option<u32>,
     stats: std::sync::Mutex<SweepStats>,
 }
 
@@ -157,7 +154,6 @@ impl GpuSweep {
             table_kernel,
             sweep_kernel,
             max_batch: MAX_BATCH,
-            loop_budget_override: None,
             stats: std::sync::Mutex::new(SweepStats::default()),
         })
     }
@@ -171,9 +167,6 @@ impl GpuSweep {
     /// llvmpipe's limit shared by a workgroup's SIMD vectors ([`march_loop_budget`]; a vector
     /// is a subgroup); on a GPU, enough for a long cycle in one dispatch.
     pub fn loop_budget(&self) -> u32 {
-        if let Some(b) = self.loop_budget_override {
-            return b;
-        }
         if self.ctx.info.device_type == wgpu::DeviceType::Cpu {
             march_loop_budget(SWEEP_WORKGROUP.div_ceil(self.lanes().0))
         } else {

@@ -259,7 +259,10 @@ impl ProbeStateGpu {
 /// Loop iterations a shader may run: llvmpipe ends an invocation's loops after 65 535
 /// iterations in all, silently (with a margin here). It counts an iteration once for the SIMD
 /// vector of a workgroup's invocations however many lanes are active, so vectors of one
-/// workgroup that loop at different times add up. A `pmp_sweep` probe is one subgroup (one
+/// workgroup that loop at different times add up; a loop costs one more back edge as the
+/// vector's last lane leaves it, and one when it is run masked, skipped by every lane
+/// (`crate::cpu::pmp_sweep::pmp_step_loops`, held to lavapipe by the test
+/// `the_march_loop_count_is_what_llvmpipe_counts`). A `pmp_sweep` probe is one subgroup (one
 /// vector) whose lanes loop together: each gets [`march_loop_budget`].
 pub const LOOP_BUDGET: u64 = 65_000;
 
@@ -416,17 +419,17 @@ mod tests {
     fn march_segments_cover_the_cycle_within_the_loop_budget() {
         let budget = march_loop_budget(2);
         assert_eq!(budget, 32500);
-        // 544-candidate steps on 8 lanes: 1 + 2·68 = 137 iterations, 237 steps a part.
+        // 544-candidate steps on 8 lanes: 3 + 2·68 = 139 iterations, 233 steps a part.
         let full = vec![544u32; 1370];
         let segs = march_segments(&full, budget, 8);
-        assert_eq!(segs[0], (0, 237));
-        assert_eq!(segs.len(), 1370usize.div_ceil(237));
+        assert_eq!(segs[0], (0, 233));
+        assert_eq!(segs.len(), 1370usize.div_ceil(233));
         // Mixed fronts: contiguous, complete, each within the budget, none extendable.
         let front: Vec<u32> = (0..5000).map(|k| (k * 7919 % 300) as u32).collect();
         let segs = march_segments(&front, budget, 8);
         let cost = |a: u32, b: u32| -> u64 {
             (a..b)
-                .map(|k| 1 + 2 * u64::from(front[k as usize]).div_ceil(8))
+                .map(|k| 3 + 2 * u64::from(front[k as usize]).div_ceil(8))
                 .sum()
         };
         assert_eq!(segs.first().unwrap().0, 0);

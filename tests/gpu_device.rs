@@ -328,7 +328,9 @@ fn texel_table_reads_back_what_its_buffer_holds() {
         assert_eq!(*g, want, "texel {e}");
     }
     // All of it.
-    table.copy_from(&ctx, &buffer, 0, texels as u64).expect("copy");
+    table
+        .copy_from(&ctx, &buffer, 0, texels as u64)
+        .expect("copy");
     let got = read_texels(&ctx, &table, 5, texels as u32 - 5);
     assert_eq!(got[..], data[5..texels]);
     // Beyond the table: an error naming the range, not a panic.
@@ -340,5 +342,87 @@ fn texel_table_reads_back_what_its_buffer_holds() {
     let too_many = u64::from(ctx.limits.max_texture_dimension_2d) * u64::from(TEXEL_ROW) + 1;
     let err = TexelTable::new(&ctx, "big", wgpu::TextureFormat::Rg32Float, too_many)
         .expect_err("too many rows");
-    assert!(err.to_string().contains("max_texture_dimension_2d"), "{err}");
+    assert!(
+        err.to_string().contains("max_texture_dimension_2d"),
+        "{err}"
+    );
+}
+
+/// Loops shaped like one step of `pmp_sweep` (a step loop around a pass over n entries on 8
+/// lanes, and a second pass under a lane-varying condition), run until the adapter's loop
+/// limit, if it has one, ends them: `out[0]` is the steps begun.
+const STEP_LOOPS_WGSL: &str = "
+struct Params { n: u32, ties: u32, steps: u32, _pad: u32 }
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read_write> out: array<u32>;
+
+@compute @workgroup_size(8)
+fn main(@builtin(local_invocation_index) li: u32) {
+    var k = 0u;
+    var acc = 0u;
+    loop {
+        if k >= params.steps {
+            break;
+        }
+        for (var s = li; s < params.n; s += 8u) {
+            acc += s;
+        }
+        // Uniform in value, but not to the compiler (as the march's ties).
+        if (acc & 0u) + params.ties + (li & 0u) != 0u {
+            for (var s = li; s < params.n; s += 8u) {
+                acc ^= s;
+            }
+        }
+        k++;
+    }
+    out[li] = k;
+    out[8u + li] = acc;
+}
+";
+
+/// llvmpipe ends a SIMD vector's loops, silently, after 65 535 back edges in all; the march's
+/// budget counts them with `pmp_step_loops`. Here, on a software adapter, the steps a vector
+/// begins before the limit ends them are what that count says: 65 535 / pmp_step_loops (±1),
+/// for a pass that fits one round or many, with and without the second pass. On a GPU (no
+/// limit) every step runs.
+#[test]
+fn the_march_loop_count_is_what_llvmpipe_counts() {
+    let Some(ctx) = context() else { return };
+    let kernel = ComputeKernel::new(
+        &ctx,
+        "step loops",
+        STEP_LOOPS_WGSL,
+        "main",
+        &[Binding::Uniform, Binding::Storage],
+    )
+    .expect("the step-loop kernel builds");
+    let software = ctx.info.device_type == wgpu::DeviceType::Cpu;
+    for (n, ties) in [
+        (14u32, false),
+        (14, true),
+        (370, false),
+        (370, true),
+        (8, false),
+    ] {
+        let steps = 200_000u32;
+        let params = uniform_buffer(&ctx, "params", &[n, u32::from(ties), steps, 0]);
+        let out = output_buffer(&ctx, "out", 16 * 4);
+        kernel
+            .dispatch(&ctx, &[&params, &out], [1, 1, 1])
+            .expect("dispatch");
+        let got: Vec<u32> = read_buffer(&ctx, &out, 8).expect("read back");
+        let begun = got[0];
+        assert!(got.iter().all(|&k| k == begun), "{got:?}");
+        if software {
+            let per_step = hevx::cpu::pmp_sweep::pmp_step_loops(n, ties, 8);
+            let want = 65_535 / per_step;
+            assert!(
+                begun.abs_diff(want) <= 1,
+                "n {n}, ties {ties}: {begun} steps begun, {want} by pmp_step_loops ({per_step} a step)"
+            );
+        } else {
+            assert_eq!(begun, steps, "n {n}, ties {ties}");
+        }
+    }
 }

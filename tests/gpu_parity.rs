@@ -243,12 +243,7 @@ fn pmp_sweep_kernel_matches_its_twin_in_a_workgroup_narrower_than_a_subgroup() {
     let source = kernel_source("pmp_sweep");
     let narrow = source.replace("@workgroup_size(8)", "@workgroup_size(4)");
     assert_ne!(narrow, source, "the kernel's workgroup size is 8");
-    let mut g = GpuSweep::with_march_source(ctx, &narrow).expect("pipelines build");
-    // llvmpipe's loop limit binds sooner than the budget of an 8-invocation workgroup says when
-    // the workgroup is narrower than its SIMD vector: with the full budget a probe's search was
-    // cut short at a step of every candidate (a charging candidate the SOC window shuts out
-    // chosen, found by bisecting the march). A quarter of it keeps within the limit.
-    g.loop_budget_override = Some(g.loop_budget() / 4);
+    let g = GpuSweep::with_march_source(ctx, &narrow).expect("pipelines build");
     march_matches_the_twin(&g);
 }
 
