@@ -292,10 +292,17 @@ pub struct Shot {
     pub reason: Option<String>,
 }
 
-/// Energy-equivalent first guess of λ(0), kg: the fuel that would store one unit of SOC at 30 %
-/// overall efficiency, negative.
+/// Overall efficiency (battery energy to fuel energy) of the energy-equivalent guess of λ(0):
+/// 0.33 puts the guess at the median of the charge-sustaining λ(0) of the designs of
+/// `random_designs` on UDDS (λ(0)/guess 0.84–0.93 at 0.3, median 0.906 over 64 designs of
+/// seed 1; `cargo run --release --example shoot_trace`).
+pub const GUESS_EFFICIENCY: f64 = 0.33;
+
+/// Energy-equivalent first guess of λ(0), kg: the fuel that would store one unit of SOC at
+/// [`GUESS_EFFICIENCY`] overall, negative.
 pub fn pmp_lambda_guess(v: &Vehicle, soc: f64) -> f64 {
-    -battery_ocv(&v.battery, soc) * v.battery.capacity_c / (0.3 * v.engine.lhv_j_per_kg)
+    -battery_ocv(&v.battery, soc) * v.battery.capacity_c
+        / (GUESS_EFFICIENCY * v.engine.lhv_j_per_kg)
 }
 
 /// Finds λ(0) such that SOC at the end of `range` is within the tolerance of `soc_target`

@@ -3,12 +3,18 @@
 //! one probe after another; the GPU sweep drives one machine per design and evaluates the
 //! probes of every design in one dispatch — so both backends shoot exactly alike.
 //!
-//! f(λ0) = SOC(t_f) − target falls as λ0 rises (a cheaper battery is drawn more). Phases:
-//! 1. the energy-equivalent guess; 2. a bracket grown geometrically from it; 3. Illinois false
-//!    position on the bracket, bisecting every third step and whenever the secant leaves it;
+//! f(λ0) = SOC(t_f) − target falls as λ0 rises (a cheaper battery is drawn more), roughly as
+//! [`SLOPE`] · ln(λ0 / λ0*) near the root λ0*, and flat where SOC runs into its window. Phases:
+//! 1. the energy-equivalent guess; 2. a bracket grown geometrically from it, its first step
+//!    what the slope says f asks for (half again, to bracket at once), then tripling;
+//! 3. Illinois false position on the bracket, bisecting every [`BISECT_EVERY`]th step (against
+//!    stalling on a steppy f) and whenever the secant leaves it;
 //! 4. when the bracket has shrunk to a jump of f across the band (candidates of several steps
-//!    tied, as on a singular arc): λ0 held, bisection on the SOC that ties break toward, the
-//!    band of ε-minimisers of H widened tenfold up to 1e-6 kg/s if needed.
+//!    tied, as on a singular arc; [`JUMP_WIDTH`]) — λ0 held, bisection on the SOC that ties
+//!    break toward, the band of ε-minimisers of H widened tenfold up to 1e-6 kg/s if needed.
+//!    Each band probes the tie SOC at the target, then at its extreme on the side that moves f
+//!    toward the root, and is given up for the next at once if even that leaves f on the same
+//!    side; otherwise it bisects between the two.
 
 use super::pmp::{March, Shot, Tie};
 
@@ -17,6 +23,17 @@ use super::pmp::{March, Shot, Tie};
 pub struct Probe {
     pub lambda0: f64,
     pub tie: Tie,
+}
+
+/// Where a band of the tie phase stands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum TieStage {
+    /// Probing the tie SOC at the target.
+    Mid,
+    /// Probing the tie SOC at its extreme below (`true`) or above the target.
+    Extreme(bool),
+    /// Bisecting the tie SOC on [t_lo, t_hi].
+    Bisect,
 }
 
 #[derive(Debug, Clone)]
@@ -36,6 +53,8 @@ enum Phase {
         f_hi: f64,
         side: i8,
         n: u32,
+        /// f as marched (not halved) at lo and hi.
+        raw: (f64, f64),
     },
     Tie {
         lambda_star: f64,
@@ -45,6 +64,7 @@ enum Phase {
         count: u32,
         lo: f64,
         hi: f64,
+        stage: TieStage,
     },
     Done,
 }
@@ -69,13 +89,18 @@ pub struct Shooter {
 
 /// Widest band of ε-minimisers the tie phase tries, kg/s.
 pub const MAX_TIE_BAND_KG_S: f64 = 1e-6;
-/// Tie-SOC bisections per band: the tie SOC to 2⁻¹² of its unit range (2.4e-4), finer than
+/// Tie-SOC bisections per band: the tie SOC to 2⁻¹² of its half range (1.2e-4), finer than
 /// the charge-sustaining tolerance; on the bench workload a band that helps at all meets the
-/// tolerance within 8.
+/// tolerance within 10.
 const TIE_STEPS_PER_BAND: u32 = 12;
+/// Every how many false-position steps one bisects instead.
+const BISECT_EVERY: u32 = 8;
 /// Width of the bracket, relative to the guess, below which f is taken to jump across it:
 /// eight f32 ulps of λ0, about the finest a GPU probe (λ0 in f32) resolves.
 const JUMP_WIDTH: f64 = 1e-6;
+/// dSOC(t_f)/d ln|λ0| near the root, typical of the designs of `random_designs` on UDDS
+/// (0.66–0.76 measured, `examples/shoot_trace`): sizes the bracket's first step.
+pub const SLOPE: f64 = 0.7;
 
 impl Shooter {
     /// A shooting toward `target` starting from `guess` (see `pmp_lambda_guess`).
@@ -107,6 +132,33 @@ impl Shooter {
         }
     }
 
+    /// The tie phase at `band`, from its first probe (the tie SOC at the target), or from the
+    /// extreme where `known` gives f at the target already (the plain probe at λ*, in the
+    /// plain band).
+    fn tie_band_start(
+        &self,
+        lambda_star: f64,
+        band: f64,
+        lo: f64,
+        hi: f64,
+        known: Option<f64>,
+    ) -> Phase {
+        let stage = match known {
+            Some(f) => TieStage::Extreme(f > 0.0),
+            None => TieStage::Mid,
+        };
+        Phase::Tie {
+            lambda_star,
+            band,
+            t_lo: self.target - 0.5,
+            t_hi: self.target + 0.5,
+            count: 0,
+            lo,
+            hi,
+            stage,
+        }
+    }
+
     /// The next probe to evaluate, or None when the shooting is over (see [`Shooter::shot`]).
     pub fn next_probe(&mut self) -> Option<Probe> {
         if self.result.is_some() {
@@ -117,13 +169,8 @@ impl Shooter {
         }
         let probe = match self.phase.clone() {
             Phase::Start => self.plain(self.guess),
-            Phase::Expand { up, step, .. } => {
-                let l = if up {
-                    self.guess + step
-                } else {
-                    self.guess - step
-                };
-                self.plain(l)
+            Phase::Expand { up, step, edge, .. } => {
+                self.plain(if up { edge + step } else { edge - step })
             }
             Phase::Illinois {
                 lo,
@@ -132,22 +179,20 @@ impl Shooter {
                 f_hi,
                 n,
                 side,
+                raw,
             } => {
                 if self.iterations >= self.max_iterations {
                     self.finish_bracket(lo, hi);
                     return None;
                 }
                 if (hi - lo).abs() <= JUMP_WIDTH * self.scale {
-                    let lambda_star = if f_lo.abs() < f_hi.abs() { lo } else { hi };
-                    self.phase = Phase::Tie {
-                        lambda_star,
-                        band: self.tie_band.max(1e-12),
-                        t_lo: self.target - 0.5,
-                        t_hi: self.target + 0.5,
-                        count: 0,
-                        lo,
-                        hi,
+                    let (lambda_star, f_star) = if raw.0.abs() < raw.1.abs() {
+                        (lo, raw.0)
+                    } else {
+                        (hi, raw.1)
                     };
+                    let band = self.tie_band.max(1e-12);
+                    self.phase = self.tie_band_start(lambda_star, band, lo, hi, Some(f_star));
                     return self.next_probe();
                 }
                 let n = n + 1;
@@ -158,10 +203,11 @@ impl Shooter {
                     f_hi,
                     side,
                     n,
+                    raw,
                 };
                 let secant = hi - f_hi * (hi - lo) / (f_hi - f_lo);
                 let inside = secant > lo.min(hi) && secant < lo.max(hi);
-                let l = if inside && !n.is_multiple_of(3) {
+                let l = if inside && !n.is_multiple_of(BISECT_EVERY) {
                     secant
                 } else {
                     0.5 * (lo + hi)
@@ -176,6 +222,7 @@ impl Shooter {
                 count,
                 lo,
                 hi,
+                stage,
             } => {
                 if self.iterations >= self.max_iterations || band > MAX_TIE_BAND_KG_S * (1.0 + 1e-9)
                 {
@@ -183,21 +230,19 @@ impl Shooter {
                     return None;
                 }
                 if count >= TIE_STEPS_PER_BAND || t_hi - t_lo <= 1e-9 {
-                    self.phase = Phase::Tie {
-                        lambda_star,
-                        band: band * 10.0,
-                        t_lo: self.target - 0.5,
-                        t_hi: self.target + 0.5,
-                        count: 0,
-                        lo,
-                        hi,
-                    };
+                    self.phase = self.tie_band_start(lambda_star, band * 10.0, lo, hi, None);
                     return self.next_probe();
                 }
+                let soc = match stage {
+                    TieStage::Mid => self.target,
+                    TieStage::Extreme(true) => t_lo,
+                    TieStage::Extreme(false) => t_hi,
+                    TieStage::Bisect => 0.5 * (t_lo + t_hi),
+                };
                 Probe {
                     lambda0: lambda_star,
                     tie: Tie {
-                        soc: 0.5 * (t_lo + t_hi),
+                        soc,
                         band_kg_s: band,
                     },
                 }
@@ -240,7 +285,8 @@ impl Shooter {
         let l = p.lambda0;
         match self.phase.clone() {
             Phase::Start => {
-                let step = 0.5 * self.scale;
+                // f ≈ SLOPE · ln(λ0/λ0*): the step that would reach the root, half again.
+                let step = (1.5 * f.abs() / SLOPE).clamp(0.02, 0.5) * self.scale;
                 self.phase = Phase::Expand {
                     up: f > 0.0,
                     step,
@@ -268,8 +314,11 @@ impl Shooter {
                         f_hi,
                         side: 0,
                         n: 0,
+                        raw: (f_lo, f_hi),
                     };
-                } else if step * 2.0 > 64.0 * self.scale || self.iterations >= self.max_iterations {
+                } else if (l - self.guess).abs() > 64.0 * self.scale
+                    || self.iterations >= self.max_iterations
+                {
                     let reason = if up {
                         format!("cannot be made charge-sustaining: SOC(t_f) − SOC(0) stays at +{f:.4} or more even at λ0 = {l:.4} kg (the battery is barely used)")
                     } else {
@@ -280,7 +329,7 @@ impl Shooter {
                 } else {
                     self.phase = Phase::Expand {
                         up,
-                        step: step * 2.0,
+                        step: step * 3.0,
                         edge: l,
                         f_edge: f,
                     };
@@ -293,20 +342,23 @@ impl Shooter {
                 mut f_hi,
                 mut side,
                 n,
+                mut raw,
             } => {
                 if f > 0.0 {
-                    lo = l;
-                    f_lo = f;
                     if side == -1 {
                         f_hi *= 0.5;
                     }
+                    lo = l;
+                    f_lo = f;
+                    raw.0 = f;
                     side = -1;
                 } else {
-                    hi = l;
-                    f_hi = f;
                     if side == 1 {
                         f_lo *= 0.5;
                     }
+                    hi = l;
+                    f_hi = f;
+                    raw.1 = f;
                     side = 1;
                 }
                 self.phase = Phase::Illinois {
@@ -316,6 +368,7 @@ impl Shooter {
                     f_hi,
                     side,
                     n,
+                    raw,
                 };
             }
             Phase::Tie {
@@ -326,20 +379,45 @@ impl Shooter {
                 count,
                 lo,
                 hi,
+                stage,
             } => {
-                if f > 0.0 {
-                    t_hi = p.tie.soc;
-                } else {
-                    t_lo = p.tie.soc;
-                }
+                let t = p.tie.soc;
+                let (stage, count) = match stage {
+                    // Ties broken the other way next, all the way.
+                    TieStage::Mid => (TieStage::Extreme(f > 0.0), count + 1),
+                    TieStage::Extreme(low) => {
+                        if (f > 0.0) == low {
+                            // Even ties broken all the way leave f on the same side: this
+                            // band cannot help.
+                            (TieStage::Bisect, TIE_STEPS_PER_BAND)
+                        } else {
+                            // The root lies between the extreme and the target.
+                            if low {
+                                t_hi = self.target;
+                            } else {
+                                t_lo = self.target;
+                            }
+                            (TieStage::Bisect, count + 1)
+                        }
+                    }
+                    TieStage::Bisect => {
+                        if f > 0.0 {
+                            t_hi = t;
+                        } else {
+                            t_lo = t;
+                        }
+                        (TieStage::Bisect, count + 1)
+                    }
+                };
                 self.phase = Phase::Tie {
                     lambda_star,
                     band,
                     t_lo,
                     t_hi,
-                    count: count + 1,
+                    count,
                     lo,
                     hi,
+                    stage,
                 };
             }
             Phase::Done => {}
@@ -456,8 +534,10 @@ mod tests {
                 stuck_at: None,
             });
             if let Some(next) = sh.clone().next_probe() {
-                // Within the tie phase the next probe follows from the sign alone.
-                if p.lambda0 == next.lambda0 {
+                // Within the tie phase the next probe follows from the sign alone (its first
+                // probe follows from the values at the bracket's ends).
+                let plain = p.tie.soc == 0.7 && p.tie.band_kg_s == 1e-9;
+                if p.lambda0 == next.lambda0 && !plain {
                     tie_steps += 1;
                     if guess == Some(next) {
                         predicted += 1;
@@ -469,5 +549,69 @@ mod tests {
         assert!(shot.converged, "{shot:?}");
         assert!(tie_steps >= 3, "{tie_steps} tie steps of {probes} probes");
         assert_eq!(predicted, tie_steps);
+    }
+
+    /// Runs a shooting from guess −1 toward SOC 0.7 (tolerance 1e-3) on `f`; returns the shot
+    /// and every probe.
+    fn shoot(f: impl Fn(&Probe) -> f64) -> (Shot, Vec<Probe>) {
+        let mut sh = Shooter::new(-1.0, 0.7, 1e-3, 150, 1e-9);
+        let mut probes = Vec::new();
+        while let Some(p) = sh.next_probe() {
+            probes.push(p);
+            sh.feed(March {
+                soc_final: f(&p),
+                fuel_kg: 1.0,
+                evaluations: 1,
+                stuck_at: None,
+            });
+        }
+        (sh.shot().unwrap().clone(), probes)
+    }
+
+    /// f = SLOPE · ln(λ0/λ0*), flat beyond +0.1 and −0.2 where SOC runs into its window (the
+    /// shape of a real design's): a root within 15 % of the guess is bracketed by the first
+    /// step and met within 5 simulations. (With the first step half the guess, as before the
+    /// slope sized it, λ0* = −1.05 took 6.)
+    #[test]
+    fn a_root_near_the_guess_is_met_within_five_probes() {
+        for root in [-0.85, -0.88, -0.9, -0.95, -1.05, -1.15] {
+            let (shot, probes) =
+                shoot(|p: &Probe| 0.7 + (SLOPE * (p.lambda0 / root).ln()).clamp(-0.2, 0.1));
+            assert!(shot.converged, "root {root}: {shot:?}");
+            assert!(
+                probes.len() <= 5,
+                "root {root}: {} probes {probes:?}",
+                probes.len()
+            );
+            assert!((shot.lambda0 / root - 1.0).abs() < 1e-3 / SLOPE * 1.01);
+        }
+    }
+
+    /// A jump of f across the band at λ0 = −0.9 that only the widest band's ties can share
+    /// out: each band that cannot help costs what shows it — one probe in the plain band
+    /// (ties broken all the way, f at the target known from the bracket), two in the others
+    /// (at the target, then all the way) — before the widest one meets the tolerance.
+    #[test]
+    fn a_band_that_cannot_help_is_left_after_showing_it() {
+        let (shot, probes) = shoot(|p: &Probe| {
+            let base = if p.lambda0 < -0.9 { 0.01 } else { -0.01 };
+            let share = if p.tie.band_kg_s > 5e-7 { 0.2 } else { 0.0 };
+            0.7 + base + share * (p.tie.soc - 0.7)
+        });
+        assert!(shot.converged, "{shot:?}");
+        assert_eq!(shot.tie.band_kg_s, 1e-6, "{shot:?}");
+        let in_band = |b: f64| probes.iter().filter(|p| p.tie.band_kg_s == b).count();
+        let tied = |b: f64| {
+            probes
+                .iter()
+                .filter(|p| p.tie.band_kg_s == b && p.tie.soc != 0.7)
+                .count()
+        };
+        // The plain band: its probes before the tie phase, then one with ties all the way.
+        assert_eq!(tied(1e-9), 1, "{probes:?}");
+        assert_eq!(in_band(1e-8), 2, "{probes:?}");
+        assert_eq!(in_band(1e-7), 2, "{probes:?}");
+        // f at tie SOC t: ±0.01 + 0.2 (t − 0.7) meets 1e-3 for |t − 0.7 ∓ 0.05| ≤ 0.005.
+        assert!((shot.tie.soc - 0.7).abs() > 0.044 && (shot.tie.soc - 0.7).abs() < 0.056);
     }
 }
