@@ -67,6 +67,10 @@ var<private> run_first: array<vec2<f32>, MAX_RUNS>;
 var<private> tail_at: array<u32, TAIL_MAX>;
 // The hull of the staircase so far (g, fuel, power), a stack.
 var<private> hull: array<vec3<f32>, HULL_MAX>;
+// The front as the merge finds it, laid out as its room in the table (the staircase from 0 up,
+// those within the band from the end down), written to the table once the merge is done: in
+// the merge a write would run, masked, at every power for every invocation of the SIMD vector.
+var<private> room: array<vec2<f32>, FRONT_CAPACITY>;
 
 // Where the candidates of one step go and what has been written so far: with packing, the
 // runs (n_runs, up to MAX_RUNS of them noted) and the candidates of less fuel than the band
@@ -250,15 +254,14 @@ fn candidate_front_put(fr: Front, g: vec2<f32>, f_min: f32) -> Front {
     }
     if near {
         o.near += 1u;
-        table[o.out + params.front_capacity - o.near] = g;
+        room[params.front_capacity - o.near] = g;
     } else {
-        table[o.out + o.strict] = g;
+        room[o.strict] = g;
         if o.strict == 0u {
             o.lo_power = g.y;
         }
         o.hi = g;
         o.strict += 1u;
-        o = candidate_hull_push(o, g);
     }
     return o;
 }
@@ -356,6 +359,15 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
     }
     if !fr.ok {
         return none;
+    }
+    // The front into the table, and the staircase's hull built from it.
+    for (var i = 0u; i < fr.strict; i++) {
+        let g = room[i];
+        table[fr.out + i] = g;
+        fr = candidate_hull_push(fr, g);
+    }
+    for (var i = params.front_capacity - fr.near; i < params.front_capacity; i++) {
+        table[fr.out + i] = room[i];
     }
     // The hull right after the staircase, where it was built and fits.
     var n_hull = 0u;

@@ -386,7 +386,8 @@ pub fn front_counts(strict: f32, w: f32) -> (u32, u32, u32) {
 const _: () = assert!(FRONT_CAPACITY < STEP_INFO_HULL_UNIT);
 
 /// Entries kept for a step's candidate front (a longer front is not built: the march then
-/// searches every admissible candidate of the step).
+/// searches every admissible candidate of the step). Mirrors `FRONT_CAPACITY` in
+/// `shaders/shared/layout.wgsl`.
 pub const FRONT_CAPACITY: u32 = 224;
 
 /// Entries of a step's region of the candidate table: its candidate slots, then its front.
@@ -473,6 +474,44 @@ mod tests {
         assert_eq!(
             size_of("ProbeStateGpu"),
             std::mem::size_of::<ProbeStateGpu>()
+        );
+    }
+
+    /// The constants `shaders/shared/layout.wgsl` mirrors have the Rust values.
+    #[test]
+    fn wgsl_constants_have_the_rust_values() {
+        let src = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/shaders/shared/layout.wgsl"
+        ))
+        .unwrap();
+        let module = naga::front::wgsl::parse_str(&src).expect("layout.wgsl parses");
+        let value = |name: &str| -> f64 {
+            let (_, c) = module
+                .constants
+                .iter()
+                .find(|(_, c)| c.name.as_deref() == Some(name))
+                .unwrap_or_else(|| panic!("no WGSL constant {name}"));
+            match module.global_expressions[c.init] {
+                naga::Expression::Literal(naga::Literal::U32(v)) => f64::from(v),
+                naga::Expression::Literal(naga::Literal::F32(v)) => f64::from(v),
+                ref e => panic!("{name}: not a u32 or f32 literal: {e:?}"),
+            }
+        };
+        let pairs: [(&str, f64); 6] = [
+            ("FRONT_CAPACITY", f64::from(FRONT_CAPACITY)),
+            ("STEP_INFO_HULL_UNIT", f64::from(STEP_INFO_HULL_UNIT)),
+            ("MARCH_INFO_WORDS", MARCH_INFO_WORDS as f64),
+            ("TEXEL_ROW", f64::from(crate::gpu::TEXEL_ROW)),
+            ("HULL_KEEP_KG_S", f64::from(HULL_KEEP_KG_S)),
+            ("FRONT_TIE_BAND_KG_S", f64::from(FRONT_TIE_BAND_KG_S)),
+        ];
+        for (name, want) in pairs {
+            assert_eq!(value(name), want, "{name}");
+        }
+        assert_eq!(
+            2f64.powf(value("TEXEL_ROW_SHIFT")),
+            f64::from(crate::gpu::TEXEL_ROW)
         );
     }
 }

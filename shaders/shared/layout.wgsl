@@ -126,6 +126,9 @@ const HULL_KEEP_KG_S: f32 = 2e-8;
 // step_info.w = (front candidates within the band) + STEP_INFO_HULL_UNIT · (hull candidates).
 // Mirrors STEP_INFO_HULL_UNIT in src/layout.rs.
 const STEP_INFO_HULL_UNIT: u32 = 256u;
+// Entries kept for a step's candidate front (params.front_capacity is this). Mirrors
+// FRONT_CAPACITY in src/layout.rs.
+const FRONT_CAPACITY: u32 = 224u;
 // f32 words of a step's march info (see candidate_table.wgsl). Mirrors MARCH_INFO_WORDS in
 // src/layout.rs.
 const MARCH_INFO_WORDS: u32 = 8u;
