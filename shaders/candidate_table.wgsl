@@ -43,10 +43,15 @@
 @group(0) @binding(4) var<storage, read_write> step_info: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> march_info: array<vec4<f32>>;
 
-// Most runs of rising power a step's candidates may fall into for a front to be built.
-// Mirrors MAX_RUNS in src/cpu/candidate_table.rs.
-const MAX_RUNS: u32 = 64u;
-// Most loop iterations of building a front (candidates × (3 + runs)): llvmpipe ends an
+// Most runs of rising power a step's candidates may fall into for a front to be built: two a
+// CVT ratio (the engine-on torques, then engine off) on the default grid of 16. The merge
+// scans every one of them for each candidate, run or not: with a constant bound the run
+// index is the same in every invocation and llvmpipe loads the heads as vectors, where a
+// bound that differs between invocations has it gather them lane by lane (tables 20 %
+// faster although ~16 runs are scanned as 32). Mirrors MAX_RUNS in
+// src/cpu/candidate_table.rs.
+const MAX_RUNS: u32 = 32u;
+// Most loop iterations of building a front (candidates × (3 + MAX_RUNS)): llvmpipe ends an
 // invocation's loops after 65 535 iterations in all. Mirrors MAX_MERGE_LOOPS in
 // src/cpu/candidate_table.rs.
 const MAX_MERGE_LOOPS: u32 = 40000u;
@@ -279,13 +284,16 @@ struct FrontBuilt {
 fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
     let none = FrontBuilt(vec3<u32>(0u), 0.0, vec2<f32>(0.0));
     let n_runs = t.n_runs;
-    if n_runs == 0u || n_runs > MAX_RUNS || 3u * m + m * n_runs > MAX_MERGE_LOOPS {
+    if n_runs == 0u || n_runs > MAX_RUNS || m * (3u + MAX_RUNS) > MAX_MERGE_LOOPS {
         return none;
     }
     // Each run's next candidate and where it stops.
     var stop: array<u32, MAX_RUNS>;
     var pos: array<u32, MAX_RUNS>;
     var head: array<vec2<f32>, MAX_RUNS>;
+    for (var r = 0u; r < MAX_RUNS; r++) {
+        head[r] = vec2<f32>(INF, INF);
+    }
     for (var r = 0u; r < n_runs; r++) {
         pos[r] = run_at[r];
         head[r] = run_first[r];
@@ -307,7 +315,7 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
         var key = vec2<f32>(INF, INF);
         if o < m {
             key = head[0];
-            for (var r = 1u; r < n_runs; r++) {
+            for (var r = 1u; r < MAX_RUNS; r++) {
                 if candidate_front_less(head[r], key) {
                     key = head[r];
                     best = r;

@@ -20,11 +20,12 @@ use crate::model::vehicle::{
     Outcome, Vehicle,
 };
 
-/// Most runs of rising power a step's candidates may fall into for a front to be built
-/// (mirrors `MAX_RUNS` in `shaders/candidate_table.wgsl`).
-pub const MAX_RUNS: usize = 64;
-/// Most loop iterations of building a front in the kernel (candidates × (3 + runs); mirrors
-/// `MAX_MERGE_LOOPS` in `shaders/candidate_table.wgsl`).
+/// Most runs of rising power a step's candidates may fall into for a front to be built: two a
+/// CVT ratio on the default grid of 16 (the kernel scans all of them for every candidate, so
+/// that its loop bound is constant; mirrors `MAX_RUNS` in `shaders/candidate_table.wgsl`).
+pub const MAX_RUNS: usize = 32;
+/// Most loop iterations of building a front in the kernel (candidates × (3 + [`MAX_RUNS`]);
+/// mirrors `MAX_MERGE_LOOPS` in `shaders/candidate_table.wgsl`).
 pub const MAX_MERGE_LOOPS: usize = 40_000;
 
 /// The feasible outcome of every candidate of one step with its slot, in the kernel's loop
@@ -225,7 +226,7 @@ pub fn candidate_front(
         }
     }
     let n_runs = pos.len();
-    if n_runs == 0 || 3 * m + m * n_runs > MAX_MERGE_LOOPS {
+    if n_runs == 0 || m * (3 + MAX_RUNS) > MAX_MERGE_LOOPS {
         return (0, 0, 0);
     }
     stop.push(m);
