@@ -445,15 +445,20 @@ mod tests {
         assert!(march_segments(&[], budget, 8).is_empty());
     }
 
-    /// The WGSL mirrors, as naga lays them out, have the sizes of the Rust structs.
-    #[test]
-    fn wgsl_mirrors_have_the_rust_sizes() {
+    /// `shaders/shared/layout.wgsl`, parsed by naga.
+    fn layout_module() -> naga::Module {
         let src = std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/shaders/shared/layout.wgsl"
         ))
         .unwrap();
-        let module = naga::front::wgsl::parse_str(&src).expect("layout.wgsl parses");
+        naga::front::wgsl::parse_str(&src).expect("layout.wgsl parses")
+    }
+
+    /// The WGSL mirrors, as naga lays them out, have the sizes of the Rust structs.
+    #[test]
+    fn wgsl_mirrors_have_the_rust_sizes() {
+        let module = layout_module();
         let mut layouter = naga::proc::Layouter::default();
         layouter.update(module.to_ctx()).unwrap();
         let size_of = |name: &str| {
@@ -480,12 +485,7 @@ mod tests {
     /// The constants `shaders/shared/layout.wgsl` mirrors have the Rust values.
     #[test]
     fn wgsl_constants_have_the_rust_values() {
-        let src = std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/shaders/shared/layout.wgsl"
-        ))
-        .unwrap();
-        let module = naga::front::wgsl::parse_str(&src).expect("layout.wgsl parses");
+        let module = layout_module();
         let value = |name: &str| -> f64 {
             let (_, c) = module
                 .constants
