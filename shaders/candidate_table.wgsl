@@ -22,7 +22,7 @@
 // any SOC. Then, from the end of the front's room down, the candidates within
 // FRONT_TIE_BAND_KG_S of fuel of the staircase: with it, all that can tie with the least H
 // within that band. Typically ~70 and ~20 of ~370 candidates. The packed candidates fall
-// into runs of rising power (about one a ratio), noted as they are packed; the front comes out
+// into runs of rising power (two a ratio at most), noted as they are packed; the front comes out
 // of merging the runs. A staircase of length 0 (more than front_capacity, more runs or merge
 // work than one invocation may loop) means "search every admissible candidate".
 //
