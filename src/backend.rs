@@ -272,24 +272,22 @@ impl GpuSweep {
         let designs_buf = storage_buffer(ctx, "designs", &vec![DesignGpu::zeroed(); pool]);
         // The tables are written to buffers and copied into texel tables for the march.
         let design_entries = n_steps as u64 * u64::from(step_entries(n_slots));
-        let table_tex = TexelTable::new(
+        let (table_tex, table_buf) = TexelTable::with_buffer(
             ctx,
             "candidate table",
             wgpu::TextureFormat::Rg32Float,
             pool as u64 * design_entries,
         )
         .map_err(gpu_err)?;
-        let table_buf = output_buffer(ctx, "candidate table", table_tex.buffer_bytes());
         let info_buf = output_buffer(ctx, "step info", (pool * n_steps) as u64 * 16);
         let design_march_texels = (n_steps * MARCH_INFO_WORDS / 4) as u64;
-        let march_tex = TexelTable::new(
+        let (march_tex, march_buf) = TexelTable::with_buffer(
             ctx,
             "march info",
             wgpu::TextureFormat::Rgba32Float,
             pool as u64 * design_march_texels,
         )
         .map_err(gpu_err)?;
-        let march_buf = output_buffer(ctx, "march info", march_tex.buffer_bytes());
         let table_wg = workgroups_for(ctx, n_steps as u32, WORKGROUP).map_err(gpu_err)?;
         let distance_m: f64 = steps.iter().map(|s| s.v_mean_mps * s.dt_s).sum();
 
@@ -534,26 +532,10 @@ impl GpuSweep {
             step_info,
             n_slots as usize,
         );
-        let upload = |label: &str, format, bytes: &[u8], texels: u64| {
-            let tex = TexelTable::new(ctx, label, format, texels).map_err(gpu_err)?;
-            let mut padded = bytes.to_vec();
-            padded.resize(tex.buffer_bytes() as usize, 0);
-            let buf = storage_buffer(ctx, label, &padded);
-            tex.copy_from(ctx, &buf, 0, texels).map_err(gpu_err)?;
-            Ok::<TexelTable, HevxError>(tex)
-        };
-        let t = upload(
-            "table",
-            wgpu::TextureFormat::Rg32Float,
-            bytemuck::cast_slice(table),
-            table.len() as u64,
-        )?;
-        let i = upload(
-            "march info",
-            wgpu::TextureFormat::Rgba32Float,
-            bytemuck::cast_slice(&march),
-            (march.len() * MARCH_INFO_WORDS / 4) as u64,
-        )?;
+        let t = TexelTable::upload(ctx, "table", wgpu::TextureFormat::Rg32Float, table)
+            .map_err(gpu_err)?;
+        let i = TexelTable::upload(ctx, "march info", wgpu::TextureFormat::Rgba32Float, &march)
+            .map_err(gpu_err)?;
         let n_steps = steps.len();
         let mut front = vec![0u32; n_steps];
         for p in probes {

@@ -176,6 +176,49 @@ impl TexelTable {
         })
     }
 
+    /// A zeroed table of at least `texels` texels of `format`, and a zeroed storage buffer laid
+    /// out as it (see [`output_buffer`]) for a kernel to write and [`TexelTable::copy_from`]
+    /// to copy.
+    ///
+    /// # Errors
+    /// As [`TexelTable::new`].
+    pub fn with_buffer(
+        ctx: &GpuContext,
+        label: &str,
+        format: wgpu::TextureFormat,
+        texels: u64,
+    ) -> Result<(TexelTable, wgpu::Buffer), GpuError> {
+        let table = TexelTable::new(ctx, label, format, texels)?;
+        let buffer = output_buffer(ctx, label, table.buffer_bytes());
+        Ok((table, buffer))
+    }
+
+    /// A table of `format` holding `data` (its texels, in order; the rest zero), uploaded
+    /// through a storage buffer.
+    ///
+    /// # Errors
+    /// As [`TexelTable::new`] and [`TexelTable::copy_from`].
+    pub fn upload<T: Pod>(
+        ctx: &GpuContext,
+        label: &str,
+        format: wgpu::TextureFormat,
+        data: &[T],
+    ) -> Result<TexelTable, GpuError> {
+        let bytes: &[u8] = bytemuck::cast_slice(data);
+        let texel_bytes = u64::from(
+            format
+                .block_copy_size(None)
+                .expect("an uncompressed colour format"),
+        );
+        let texels = bytes.len() as u64 / texel_bytes;
+        let table = TexelTable::new(ctx, label, format, texels)?;
+        let mut padded = bytes.to_vec();
+        padded.resize(table.buffer_bytes() as usize, 0);
+        let buffer = storage_buffer(ctx, label, &padded);
+        table.copy_from(ctx, &buffer, 0, texels)?;
+        Ok(table)
+    }
+
     /// Bytes of a buffer laid out as the whole table (what [`TexelTable::copy_from`] reads).
     pub fn buffer_bytes(&self) -> u64 {
         u64::from(self.rows) * u64::from(TEXEL_ROW) * u64::from(self.texel_bytes)
