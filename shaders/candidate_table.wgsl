@@ -161,18 +161,30 @@ fn candidate_table_fill(base: u32, d: DesignGpu, dm: Demand, key_off: bool, limi
             let alone = clamp(cr.torque_crank, 0.0, tmax);
             var pending = alone > 0.0 && alone < tmax;
             let c_alone = vehicle_step_at(d, dm, cr, 1.0, Decision(r, true, alone, true, true), -p_max, p_max);
-            for (var jj = 0u; jj < params.n_torques; jj++) {
-                let j = params.n_torques - 1u - jj;
+            // One candidate written a turn: the next engine torque (from the highest down),
+            // or the engine-alone torque when its turn comes (before the first torque of more
+            // power, or last), so n_torques + 1 turns. With a second call to write the
+            // engine-alone torque, its masked body ran at every torque on llvmpipe (tables
+            // ~9 % slower). The twin writes the same candidates in the same order.
+            var jj = 0u;
+            for (var turn = 0u; turn <= params.n_torques; turn++) {
+                let more = jj < params.n_torques;
+                let j = params.n_torques - 1u - min(jj, params.n_torques - 1u);
                 let on = Decision(r, true, tmax * f32(j) / last, true, true);
                 let c = vehicle_step_at(d, dm, cr, 1.0, on, -p_max, p_max);
-                if pending && c.feasible && c.torque_unmet <= t.limit && c.power_battery > c_alone.power_battery {
-                    t = candidate_table_put(t, at + params.n_torques, c_alone);
+                let alone_now = pending && (!more || (c.feasible && c.torque_unmet <= t.limit && c.power_battery > c_alone.power_battery));
+                var slot = at + j;
+                var put = c;
+                if alone_now {
+                    slot = at + params.n_torques;
+                    put = c_alone;
                     pending = false;
+                } else {
+                    jj += 1u;
                 }
-                t = candidate_table_put(t, at + j, c);
-            }
-            if pending {
-                t = candidate_table_put(t, at + params.n_torques, c_alone);
+                if alone_now || more {
+                    t = candidate_table_put(t, slot, put);
+                }
             }
         }
         if d.isa_peak_power_w > 0.0 {
