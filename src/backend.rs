@@ -63,6 +63,76 @@ pub struct GpuSweep {
     /// Largest pool the device's binding limits allow per cycle length, overridable for tests.
     pub max_batch: usize,
     stats: std::sync::Mutex<SweepStats>,
+    /// The device pool's buffers and textures, kept from one cycle's evaluation to the next.
+    pool: std::sync::Mutex<Option<PoolResources>>,
+}
+
+/// The buffers and textures of the device pool ([`GpuSweep::evaluate`]): the designs, the
+/// candidate tables (written to a buffer, copied into a texel table), the step info read back
+/// and the march info. Kept from one cycle to the next — a sweep evaluates chunk after chunk,
+/// each cycle in turn — and made anew only when a cycle needs more room: allocating them
+/// afresh cost ~0.25 s a cycle on lavapipe, mostly the first touch of two 128 MiB
+/// allocations' pages, against ~2 s for a chunk of 64 designs on UDDS. Whatever an earlier
+/// cycle left in them is never read: a design's table, step info and march info are written
+/// for its pool slot before anything reads them, and the march reads a step's entries only up
+/// to the counts its step info gives.
+struct PoolResources {
+    designs: wgpu::Buffer,
+    table_tex: TexelTable,
+    table_buf: wgpu::Buffer,
+    info: wgpu::Buffer,
+    march_tex: TexelTable,
+    march_buf: wgpu::Buffer,
+}
+
+/// What a cycle needs of the pool: designs, table texels, step-info rows, march-info texels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PoolNeeds {
+    designs: u64,
+    table_texels: u64,
+    info_rows: u64,
+    march_texels: u64,
+}
+
+impl PoolResources {
+    fn new(ctx: &GpuContext, n: PoolNeeds) -> Result<PoolResources> {
+        let designs = storage_buffer(
+            ctx,
+            "designs",
+            &vec![DesignGpu::zeroed(); n.designs as usize],
+        );
+        let (table_tex, table_buf) = TexelTable::with_buffer(
+            ctx,
+            "candidate table",
+            wgpu::TextureFormat::Rg32Float,
+            n.table_texels,
+        )
+        .map_err(gpu_err)?;
+        let info = output_buffer(ctx, "step info", n.info_rows * 16);
+        let (march_tex, march_buf) = TexelTable::with_buffer(
+            ctx,
+            "march info",
+            wgpu::TextureFormat::Rgba32Float,
+            n.march_texels,
+        )
+        .map_err(gpu_err)?;
+        Ok(PoolResources {
+            designs,
+            table_tex,
+            table_buf,
+            info,
+            march_tex,
+            march_buf,
+        })
+    }
+
+    /// Whether these hold what `n` asks for (each table's buffer is laid out as the table).
+    fn fits(&self, n: PoolNeeds) -> bool {
+        self.designs.size() >= n.designs * std::mem::size_of::<DesignGpu>() as u64
+            && self.table_tex.texels() >= n.table_texels
+            && self.info.size() >= n.info_rows * 16
+            && self.march_tex.texels() >= n.march_texels
+    }
 }
 
 /// Where a GPU sweep's time went, summed over every [`GpuSweep::evaluate`] so far.
@@ -83,6 +153,9 @@ pub struct SweepStats {
     /// Of those, the ones a shooting asked for (the rest were marched ahead on spare lanes
     /// and not needed).
     pub probes_used: usize,
+    /// Times the pool's buffers and textures were made (once, unless a cycle needed more room
+    /// than the ones kept from the cycle before).
+    pub pool_allocations: usize,
 }
 
 impl SweepStats {
@@ -96,6 +169,7 @@ impl SweepStats {
             probes_marched: self.probes_marched - before.probes_marched,
             march_dispatches: self.march_dispatches - before.march_dispatches,
             probes_used: self.probes_used - before.probes_used,
+            pool_allocations: self.pool_allocations - before.pool_allocations,
         }
     }
 }
@@ -155,6 +229,7 @@ impl GpuSweep {
             sweep_kernel,
             max_batch: MAX_BATCH,
             stats: std::sync::Mutex::new(SweepStats::default()),
+            pool: std::sync::Mutex::new(None),
         })
     }
 
@@ -269,25 +344,30 @@ impl GpuSweep {
         }
         let pool = self.batch_size(n_steps, n_slots).min(designs.len());
         let steps_buf = storage_buffer(ctx, "steps", &gsteps);
-        let designs_buf = storage_buffer(ctx, "designs", &vec![DesignGpu::zeroed(); pool]);
         // The tables are written to buffers and copied into texel tables for the march.
         let design_entries = n_steps as u64 * u64::from(step_entries(n_slots));
-        let (table_tex, table_buf) = TexelTable::with_buffer(
-            ctx,
-            "candidate table",
-            wgpu::TextureFormat::Rg32Float,
-            pool as u64 * design_entries,
-        )
-        .map_err(gpu_err)?;
-        let info_buf = output_buffer(ctx, "step info", (pool * n_steps) as u64 * 16);
         let design_march_texels = (n_steps * MARCH_INFO_WORDS / 4) as u64;
-        let (march_tex, march_buf) = TexelTable::with_buffer(
-            ctx,
-            "march info",
-            wgpu::TextureFormat::Rgba32Float,
-            pool as u64 * design_march_texels,
-        )
-        .map_err(gpu_err)?;
+        let needs = PoolNeeds {
+            designs: pool as u64,
+            table_texels: pool as u64 * design_entries,
+            info_rows: (pool * n_steps) as u64,
+            march_texels: pool as u64 * design_march_texels,
+        };
+        // Held for the whole cycle (the device runs one evaluation at a time anyway); given
+        // back at the end for the next cycle, and dropped should this one fail.
+        let mut kept = self.pool.lock().expect("pool lock");
+        let (res, allocated) = match kept.take() {
+            Some(r) if r.fits(needs) => (r, 0),
+            _ => (PoolResources::new(ctx, needs)?, 1),
+        };
+        let PoolResources {
+            designs: designs_buf,
+            table_tex,
+            table_buf,
+            info: info_buf,
+            march_tex,
+            march_buf,
+        } = &res;
         let table_wg = workgroups_for(ctx, n_steps as u32, WORKGROUP).map_err(gpu_err)?;
         let distance_m: f64 = steps.iter().map(|s| s.v_mean_mps * s.dt_s).sum();
 
@@ -297,6 +377,7 @@ impl GpuSweep {
         let mut next = 0usize;
         let mut stats = SweepStats {
             pool,
+            pool_allocations: allocated,
             ..SweepStats::default()
         };
         loop {
@@ -316,7 +397,7 @@ impl GpuSweep {
                     let v = Vehicle::new(&designs[next]);
                     let g = DesignGpu::from_vehicle(&v);
                     ctx.queue.write_buffer(
-                        &designs_buf,
+                        designs_buf,
                         (k * std::mem::size_of::<DesignGpu>()) as u64,
                         bytemuck::bytes_of(&g),
                     );
@@ -357,19 +438,14 @@ impl GpuSweep {
                 for &k in &filled {
                     let k = k as u64;
                     table_tex
-                        .copy_from(ctx, &table_buf, k * design_entries, design_entries)
+                        .copy_from(ctx, table_buf, k * design_entries, design_entries)
                         .map_err(gpu_err)?;
                     march_tex
-                        .copy_from(
-                            ctx,
-                            &march_buf,
-                            k * design_march_texels,
-                            design_march_texels,
-                        )
+                        .copy_from(ctx, march_buf, k * design_march_texels, design_march_texels)
                         .map_err(gpu_err)?;
                 }
                 let info: Vec<[f32; 4]> =
-                    read_buffer(ctx, &info_buf, pool * n_steps).map_err(gpu_err)?;
+                    read_buffer(ctx, info_buf, pool * n_steps).map_err(gpu_err)?;
                 for &k in &filled {
                     let s = slots[k].as_mut().expect("just filled");
                     s.info = info[k * n_steps..(k + 1) * n_steps].to_vec();
@@ -443,9 +519,9 @@ impl GpuSweep {
                 .collect();
             let t0 = std::time::Instant::now();
             let (results, dispatched) = self.run_probes(
-                &designs_buf,
-                &table_tex,
-                &march_tex,
+                designs_buf,
+                table_tex,
+                march_tex,
                 &probes,
                 &start,
                 &front,
@@ -476,7 +552,9 @@ impl GpuSweep {
             total.probes_marched += stats.probes_marched;
             total.march_dispatches += stats.march_dispatches;
             total.probes_used += stats.probes_used;
+            total.pool_allocations += stats.pool_allocations;
         }
+        *kept = Some(res);
         Ok(out
             .into_iter()
             .map(|r| r.expect("every design evaluated"))

@@ -622,6 +622,10 @@ fn cmd_bench(
                 st.rounds, st.probes_marched, st.probes_used
             );
             println!("gpu_march_dispatches         {}", st.march_dispatches);
+            println!(
+                "gpu_pool_allocations         {} (the pool's buffers made anew for a cycle)",
+                st.pool_allocations
+            );
         }
     }
     Ok(())

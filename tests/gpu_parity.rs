@@ -352,6 +352,36 @@ fn gpu_matches_the_cpu_reference_on_1000_designs() {
     println!("{n} designs × 3 cycles on {}: {r:?}", g.adapter());
 }
 
+/// The pool's buffers and textures, kept from one cycle to the next, give the same records as
+/// fresh ones: UDDS, then HWFET in the buffers UDDS left (no new ones: HWFET's tables are
+/// smaller), then UDDS again, equal the same cycles on a sweep of their own each.
+#[test]
+fn kept_pool_buffers_give_what_fresh_ones_give() {
+    let Some(g) = sweep() else { return };
+    let opt = OptimalParams::default();
+    let designs = hevx::evaluate::random_designs(5, 17, &Default::default());
+    let udds = vec![cycle::built_in("udds").unwrap()];
+    let hwfet = vec![cycle::built_in("hwfet").unwrap()];
+    let before = g.stats();
+    let first = g.evaluate(&designs, &udds, &opt).unwrap();
+    let on_kept = g.evaluate(&designs, &hwfet, &opt).unwrap();
+    let again = g.evaluate(&designs, &udds, &opt).unwrap();
+    assert_eq!(
+        g.stats().since(&before).pool_allocations,
+        1,
+        "the pool made for UDDS is kept for HWFET and UDDS again"
+    );
+    let fresh = |cycles: &[cycle::Cycle]| {
+        let f = sweep().expect("an adapter");
+        let r = f.evaluate(&designs, cycles, &opt).unwrap();
+        assert_eq!(f.stats().pool_allocations, 1);
+        r
+    };
+    assert_eq!(on_kept, fresh(&hwfet));
+    assert_eq!(first, again);
+    assert_eq!(again, fresh(&udds));
+}
+
 /// More designs than fit one batch give the same records as the same designs in batches of one
 /// size and another.
 #[test]

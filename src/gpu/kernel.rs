@@ -219,6 +219,11 @@ impl TexelTable {
         Ok(table)
     }
 
+    /// Texels the table holds (whole rows).
+    pub fn texels(&self) -> u64 {
+        u64::from(self.rows) * u64::from(TEXEL_ROW)
+    }
+
     /// Bytes of a buffer laid out as the whole table (what [`TexelTable::copy_from`] reads).
     pub fn buffer_bytes(&self) -> u64 {
         u64::from(self.rows) * u64::from(TEXEL_ROW) * u64::from(self.texel_bytes)
