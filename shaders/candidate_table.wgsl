@@ -269,17 +269,19 @@ fn candidate_front_put(fr: Front, g: vec2<f32>, f_min: f32) -> Front {
         o.ok = false;
         return o;
     }
+    // One write to the room (a second would run, masked, at every power).
+    var at = o.strict;
     if near {
         o.near += 1u;
-        room[params.front_capacity - o.near] = g;
+        at = params.front_capacity - o.near;
     } else {
-        room[o.strict] = g;
         if o.strict == 0u {
             o.lo_power = g.y;
         }
         o.hi = g;
         o.strict += 1u;
     }
+    room[at] = g;
     return o;
 }
 
@@ -351,11 +353,12 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
         }
         let p = pos[best] + 1u;
         pos[best] = p;
+        // One write of the head (a second would run, masked, at every candidate).
+        var next = vec2<f32>(INF, INF);
         if p < stop[best] {
-            head[best] = table[base + p];
-        } else {
-            head[best] = vec2<f32>(INF, INF);
+            next = table[base + p];
         }
+        head[best] = next;
     }
     // Once the staircase reaches no fuel (at power g.y), outside the merge so that the
     // invocations of a SIMD vector scan together: the packed candidates of less fuel than the
