@@ -9,36 +9,28 @@ use polars::prelude::*;
 use std::collections::HashMap;
 use std::path::Path;
 
+/// Column `name` of `df` cast to `dtype` (the file's own type may differ: an integer id, …).
+fn column(df: &DataFrame, name: &str, dtype: DataType) -> Column {
+    df.column(name)
+        .and_then(|c| c.cast(&dtype))
+        .unwrap_or_else(|e| panic!("column {name}: {e}"))
+}
+
 fn f64s(df: &DataFrame, name: &str) -> Vec<Option<f64>> {
-    let c = df
-        .column(name)
-        .and_then(|c| c.cast(&DataType::Float64))
-        .unwrap_or_else(|e| panic!("column {name}: {e}"));
+    let c = column(df, name, DataType::Float64);
     c.f64().expect("f64").iter().collect()
 }
 
 fn bools(df: &DataFrame, name: &str) -> Vec<bool> {
-    let c = df
-        .column(name)
-        .and_then(|c| c.cast(&DataType::Boolean))
-        .unwrap_or_else(|e| panic!("column {name}: {e}"));
-    c.bool()
-        .expect("bool")
-        .iter()
-        .map(|b| b.unwrap_or(false))
-        .collect()
+    let c = column(df, name, DataType::Boolean);
+    let b = c.bool().expect("bool");
+    b.iter().map(|b| b.unwrap_or(false)).collect()
 }
 
 fn strs(df: &DataFrame, name: &str) -> Vec<String> {
-    let c = df
-        .column(name)
-        .and_then(|c| c.cast(&DataType::String))
-        .unwrap_or_else(|e| panic!("column {name}: {e}"));
-    c.str()
-        .expect("str")
-        .iter()
-        .map(|s| s.unwrap_or("").to_string())
-        .collect()
+    let c = column(df, name, DataType::String);
+    let s = c.str().expect("str");
+    s.iter().map(|s| s.unwrap_or("").to_string()).collect()
 }
 
 struct Run {

@@ -165,7 +165,7 @@ fn candidate_table_fill(base: u32, d: DesignGpu, dm: Demand, key_off: bool, limi
             // or the engine-alone torque when its turn comes (before the first torque of more
             // power, or last), so n_torques + 1 turns. With a second call to write the
             // engine-alone torque, its masked body ran at every torque on llvmpipe (tables
-            // ~9 % slower). The twin writes the same candidates in the same order.
+            // 9-16 % slower). The twin writes the same candidates in the same order.
             var jj = 0u;
             for (var turn = 0u; turn <= params.n_torques; turn++) {
                 let more = jj < params.n_torques;

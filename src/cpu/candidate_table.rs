@@ -77,21 +77,27 @@ pub fn candidate_table_fill(
             let alone = cr.torque_crank.clamp(0.0, tmax);
             let mut pending = alone > 0.0 && alone < tmax;
             let c_alone = vehicle_step_at(v, d, &cr, 1.0, &on(r, alone), limits);
-            for j in (0..n_torques as usize).rev() {
-                let t = tmax * j as f64 / last;
-                let c = vehicle_step_at(v, d, &cr, 1.0, &on(r, t), limits);
-                if pending
-                    && c.feasible
-                    && c.torque_unmet <= 1e-6
-                    && c.power_battery > c_alone.power_battery
-                {
-                    put(at + n_torques as usize, c_alone);
+            // One candidate a turn, as the kernel writes them: the next engine torque (from
+            // the highest down), or the engine-alone torque when its turn comes (before the
+            // first torque of more power, or last).
+            let nt = n_torques as usize;
+            let mut jj = 0;
+            for _turn in 0..=nt {
+                let more = jj < nt;
+                let j = nt - 1 - jj.min(nt - 1);
+                let c = vehicle_step_at(v, d, &cr, 1.0, &on(r, tmax * j as f64 / last), limits);
+                let alone_now = pending
+                    && (!more
+                        || (c.feasible
+                            && c.torque_unmet <= 1e-6
+                            && c.power_battery > c_alone.power_battery));
+                if alone_now {
+                    put(at + nt, c_alone);
                     pending = false;
+                } else if more {
+                    put(at + j, c);
+                    jj += 1;
                 }
-                put(at + j, c);
-            }
-            if pending {
-                put(at + n_torques as usize, c_alone);
             }
         }
         if v.isa.present() {
@@ -158,14 +164,13 @@ fn candidate_hull_push(h: &mut Hull, g: [f32; 2]) {
 }
 
 /// Adds the least-fuel candidate `g` of one power to the front, judged against `f_min`, the
-/// least fuel of all candidates of less power: to the staircase (`front[..*strict]`, and the
-/// hull), to the candidates within the band (from the end of `front` down), or not at all.
-/// False when the front is full.
+/// least fuel of all candidates of less power: to the staircase (`front[..*strict]`), to the
+/// candidates within the band (from the end of `front` down), or not at all. False when the
+/// front is full.
 fn candidate_front_put(
     front: &mut [[f32; 2]],
     strict: &mut usize,
     near: &mut usize,
-    hull: &mut Hull,
     g: [f32; 2],
     f_min: f32,
 ) -> bool {
@@ -183,7 +188,6 @@ fn candidate_front_put(
     } else {
         front[*strict] = g;
         *strict += 1;
-        candidate_hull_push(hull, g);
     }
     true
 }
@@ -232,11 +236,6 @@ pub fn candidate_front(
     stop.push(m);
     let inf = [f32::INFINITY, f32::INFINITY];
     let (mut strict, mut near, mut ok) = (0, 0, true);
-    let mut hull = Hull {
-        kappa,
-        stack: Vec::with_capacity(HULL_MAX as usize),
-        ok: true,
-    };
     let mut f_min = f32::INFINITY;
     let mut g = inf;
     let mut tail = false;
@@ -253,7 +252,7 @@ pub fn candidate_front(
             }
         }
         if g[0] < f32::INFINITY && (o == m || key[1] != g[1]) {
-            ok &= candidate_front_put(front, &mut strict, &mut near, &mut hull, g, f_min);
+            ok &= candidate_front_put(front, &mut strict, &mut near, g, f_min);
             f_min = f_min.min(g[0]);
             if f_min <= 0.0 {
                 tail = true;
@@ -279,14 +278,23 @@ pub fn candidate_front(
     if tail {
         for e in packed {
             if e[0] < FRONT_TIE_BAND_KG_S && e[1] > g[1] {
-                ok &= candidate_front_put(front, &mut strict, &mut near, &mut hull, *e, 0.0);
+                ok &= candidate_front_put(front, &mut strict, &mut near, *e, 0.0);
             }
         }
     }
     if !ok {
         return (0, 0, 0);
     }
-    // The hull right after the staircase, where it was built and fits.
+    // The staircase's hull, built from it once the merge is done (as the kernel builds it),
+    // right after it where it was built and fits.
+    let mut hull = Hull {
+        kappa,
+        stack: Vec::with_capacity(HULL_MAX as usize),
+        ok: true,
+    };
+    for &g in &front[..strict] {
+        candidate_hull_push(&mut hull, g);
+    }
     let n_hull = hull.stack.len();
     if !hull.ok || strict + near + n_hull > front.len() {
         return (strict, near, 0);
