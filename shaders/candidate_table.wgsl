@@ -21,9 +21,10 @@
 // dSOC/dt falls as the power rises, only they can minimise H = fuel + λ·dSOC/dt for λ ≤ 0 at
 // any SOC. Then, from the end of the front's room down, the candidates within
 // FRONT_TIE_BAND_KG_S of fuel of the staircase: with it, all that can tie with the least H
-// within that band. Typically ~70 and ~20 of ~370 candidates. The packed candidates fall
-// into runs of rising power (two a ratio at most), noted as they are packed; the front comes out
-// of merging the runs. A staircase of length 0 (more than front_capacity, more runs or merge
+// within that band. Typically ~70 and ~20 of ~370 candidates. The packed candidates that burn
+// fuel fall into runs of rising power (one a ratio), noted as they are packed; those that burn
+// none (engine off) open none, and the least of them (by power, then fuel) is noted alone: the
+// staircase ends at it. The front comes out of merging the runs and it. A staircase of length 0 (more than front_capacity, more runs or merge
 // work than one invocation may loop) means "search every admissible candidate".
 //
 // Right after the staircase, its hull: the staircase candidates that lie on, or less than
@@ -43,18 +44,24 @@
 @group(0) @binding(4) var<storage, read_write> step_info: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> march_info: array<vec4<f32>>;
 
-// Most runs of rising power a step's candidates may fall into for a front to be built: two a
-// CVT ratio (the engine-on torques, then engine off) on the default grid of 16. The merge
-// scans every one of them for each candidate, run or not: with a constant bound the run
-// index is the same in every invocation and llvmpipe loads the heads as vectors, where a
-// bound that differs between invocations has it gather them lane by lane (tables 20 %
-// faster although ~16 runs are scanned as 32). Mirrors MAX_RUNS in
-// src/cpu/candidate_table.rs.
-const MAX_RUNS: u32 = 32u;
-// Most loop iterations of building a front (candidates × (3 + MAX_RUNS)): llvmpipe ends an
+// Most runs of rising power among the candidates that burn fuel a step's candidates may fall
+// into for a front to be built: one a CVT ratio (its engine-on torques) on the default grid of
+// 16. The merge scans every one of them, and the no-fuel head, for each candidate, run or not:
+// with a constant bound the run index is the same in every invocation and llvmpipe loads the
+// heads as vectors, where a bound that differs between invocations has it gather them lane by
+// lane (tables 20 % faster). With engine off a run of its own (two a ratio, 32 scanned) the
+// tables took 7 % longer. Mirrors MAX_RUNS in src/cpu/candidate_table.rs.
+const MAX_RUNS: u32 = 16u;
+// Most loop iterations of building a front (candidates × (4 + MAX_RUNS)): llvmpipe ends an
 // invocation's loops after 65 535 iterations in all. Mirrors MAX_MERGE_LOOPS in
 // src/cpu/candidate_table.rs.
 const MAX_MERGE_LOOPS: u32 = 40000u;
+// Most packed candidates of a step kept in the invocation's memory, `cand`, for the merge to
+// read back (twice the 544 slots of the default grid); with more no front is built. llvmpipe
+// gathers a private array's entries across its SIMD vector faster than it loads a storage
+// buffer's, lane by lane: tables 12 % faster than with the merge reading `table`. Mirrors
+// CAND_MAX in src/cpu/candidate_table.rs.
+const CAND_MAX: u32 = 1088u;
 
 // Most candidates of a step's hull. Mirrors HULL_MAX in src/layout.rs.
 const HULL_MAX: u32 = 64u;
@@ -70,6 +77,8 @@ const TAIL_MAX: u32 = 32u;
 var<private> run_at: array<u32, MAX_RUNS>;
 var<private> run_first: array<vec2<f32>, MAX_RUNS>;
 var<private> tail_at: array<u32, TAIL_MAX>;
+// The packed candidates, as in the table.
+var<private> cand: array<vec2<f32>, CAND_MAX>;
 // The hull of the staircase so far (g, fuel, power), a stack.
 var<private> hull: array<vec3<f32>, HULL_MAX>;
 // The front as the merge finds it, laid out as its room in the table (the staircase from 0 up,
@@ -79,7 +88,8 @@ var<private> room: array<vec2<f32>, FRONT_CAPACITY>;
 
 // Where the candidates of one step go and what has been written so far: with packing, the
 // runs (n_runs, up to MAX_RUNS of them noted) and the candidates of less fuel than the band
-// (n_tail, up to TAIL_MAX noted) among them, and the power of the last.
+// (n_tail, up to TAIL_MAX noted) among them, the power of the last and whether it burnt fuel,
+// and the least (power, then fuel) of those that burn none.
 struct Tally {
     base: u32,
     pack: bool,
@@ -89,6 +99,8 @@ struct Tally {
     n_runs: u32,
     n_tail: u32,
     last_power: f32,
+    in_run: bool,
+    zero: vec2<f32>,
 }
 
 // Writes candidate `slot` if it is admissible and leaves at most `limit` unmet — packed, or
@@ -102,8 +114,15 @@ fn candidate_table_put(tally: Tally, slot: u32, c: StepCost) -> Tally {
             var at = t.base + slot;
             if t.pack {
                 at = t.base + t.count;
-                // A new run wherever the power falls.
-                if t.count == 0u || e.y < t.last_power {
+                // A new run wherever the power falls or fuel is burnt again; a candidate of
+                // no fuel opens none (the least of them is a head of its own).
+                let zero = e.x <= 0.0;
+                let start = !zero && (!t.in_run || e.y < t.last_power);
+                t.in_run = !zero;
+                if zero && candidate_front_less(e, t.zero) {
+                    t.zero = e;
+                }
+                if start {
                     if t.n_runs < MAX_RUNS {
                         run_at[t.n_runs] = t.count;
                         run_first[t.n_runs] = e;
@@ -119,6 +138,9 @@ fn candidate_table_put(tally: Tally, slot: u32, c: StepCost) -> Tally {
                 }
             }
             table[at] = e;
+            if t.pack {
+                cand[min(t.count, CAND_MAX - 1u)] = e;
+            }
             t.count += 1u;
         }
     }
@@ -134,7 +156,7 @@ fn candidate_table_fill(base: u32, d: DesignGpu, dm: Demand, key_off: bool, limi
         }
     }
     let p_max = d.bat_power_max_w;
-    var t = Tally(base, pack, limit, INF, 0u, 0u, 0u, 0.0);
+    var t = Tally(base, pack, limit, INF, 0u, 0u, 0u, 0.0, false, vec2<f32>(INF, INF));
     if key_off {
         let dec = Decision(d.cvt_ratio_max, false, 0.0, false, false);
         return candidate_table_put(t, 0u, vehicle_step_within(d, dm, 1.0, dec, -p_max, p_max));
@@ -298,23 +320,19 @@ struct FrontBuilt {
 fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
     let none = FrontBuilt(vec3<u32>(0u), 0.0, vec2<f32>(0.0));
     let n_runs = t.n_runs;
-    if n_runs == 0u || n_runs > MAX_RUNS || m * (3u + MAX_RUNS) > MAX_MERGE_LOOPS {
+    if (n_runs == 0u && t.zero.x >= INF) || n_runs > MAX_RUNS || m > CAND_MAX || m * (4u + MAX_RUNS) > MAX_MERGE_LOOPS {
         return none;
     }
-    // Each run's next candidate and where it stops.
-    var stop: array<u32, MAX_RUNS>;
-    var pos: array<u32, MAX_RUNS>;
-    var head: array<vec2<f32>, MAX_RUNS>;
+    // Each run's next candidate and where it is, and last the least candidate of no fuel.
+    var pos: array<u32, MAX_RUNS + 1u>;
+    var head: array<vec2<f32>, MAX_RUNS + 1u>;
     for (var r = 0u; r < MAX_RUNS; r++) {
         head[r] = vec2<f32>(INF, INF);
     }
+    head[MAX_RUNS] = t.zero;
     for (var r = 0u; r < n_runs; r++) {
         pos[r] = run_at[r];
         head[r] = run_first[r];
-        stop[r] = m;
-        if r + 1u < n_runs {
-            stop[r] = run_at[r + 1u];
-        }
     }
     // Merge by rising power, a power at a time (its least fuel `g`): on the staircase when it
     // has less fuel than all of less power, within the band when less than that plus
@@ -329,7 +347,7 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
         var key = vec2<f32>(INF, INF);
         if o < m {
             key = head[0];
-            for (var r = 1u; r < MAX_RUNS; r++) {
+            for (var r = 1u; r <= MAX_RUNS; r++) {
                 if candidate_front_less(head[r], key) {
                     key = head[r];
                     best = r;
@@ -353,10 +371,15 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
         }
         let p = pos[best] + 1u;
         pos[best] = p;
-        // One write of the head (a second would run, masked, at every candidate).
+        // One write of the head (a second would run, masked, at every candidate). A run goes
+        // on while fuel is burnt and the power rises (or holds), as packing noted it; the
+        // no-fuel head has no run after it.
         var next = vec2<f32>(INF, INF);
-        if p < stop[best] {
-            next = table[base + p];
+        if best < MAX_RUNS && p < m {
+            next = cand[p];
+            if !(next.x > 0.0 && next.y >= key.y) {
+                next = vec2<f32>(INF, INF);
+            }
         }
         head[best] = next;
     }
@@ -366,14 +389,14 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
     if tail {
         if t.n_tail <= TAIL_MAX {
             for (var i = 0u; i < t.n_tail; i++) {
-                let e = table[base + tail_at[i]];
+                let e = cand[tail_at[i]];
                 if e.y > g.y {
                     fr = candidate_front_put(fr, e, 0.0);
                 }
             }
         } else {
             for (var s = 0u; s < m; s++) {
-                let e = table[base + s];
+                let e = cand[s];
                 if e.x < FRONT_TIE_BAND_KG_S && e.y > g.y {
                     fr = candidate_front_put(fr, e, 0.0);
                 }

@@ -20,13 +20,18 @@ use crate::model::vehicle::{
     Outcome, Vehicle,
 };
 
-/// Most runs of rising power a step's candidates may fall into for a front to be built: two a
-/// CVT ratio on the default grid of 16 (the kernel scans all of them for every candidate, so
-/// that its loop bound is constant; mirrors `MAX_RUNS` in `shaders/candidate_table.wgsl`).
-pub const MAX_RUNS: usize = 32;
-/// Most loop iterations of building a front in the kernel (candidates × (3 + [`MAX_RUNS`]);
+/// Most runs of rising power among the candidates that burn fuel a step's candidates may fall
+/// into for a front to be built: one a CVT ratio on the default grid of 16 (the kernel scans
+/// all of them, and the no-fuel head, for every candidate, so that its loop bound is constant;
+/// mirrors `MAX_RUNS` in `shaders/candidate_table.wgsl`).
+pub const MAX_RUNS: usize = 16;
+/// Most loop iterations of building a front in the kernel (candidates × (4 + [`MAX_RUNS`]);
 /// mirrors `MAX_MERGE_LOOPS` in `shaders/candidate_table.wgsl`).
 pub const MAX_MERGE_LOOPS: usize = 40_000;
+/// Most packed candidates of a step the kernel keeps in its invocation's memory for the merge
+/// (twice the 544 slots of the default grid); with more no front is built. Mirrors `CAND_MAX`
+/// in `shaders/candidate_table.wgsl`.
+pub const CAND_MAX: usize = 1088;
 
 /// The feasible outcome of every candidate of one step with its slot, in the kernel's loop
 /// order: ratio by ratio, the engine torques from the highest down with the engine-alone torque
@@ -195,15 +200,17 @@ fn candidate_front_put(
 /// The front of the packed candidates `packed` into `front` (its room: `front.len()`
 /// entries), its hull drawn at `kappa` ([`candidate_hull_kappa`]); returns (staircase, within
 /// the band, hull), zeros where it is not built (more than the room, more than [`MAX_RUNS`]
-/// runs or more than [`MAX_MERGE_LOOPS`] loop iterations in the kernel). The staircase, in `front[..staircase]` by rising power: the candidates no other
+/// runs, more than [`CAND_MAX`] candidates or more than [`MAX_MERGE_LOOPS`] loop iterations
+/// in the kernel). The staircase, in `front[..staircase]` by rising power: the candidates no other
 /// beats on both fuel and battery power, each with less fuel than every candidate of less
 /// power (of equal power, the least fuel). Since dSOC/dt falls as the power rises, only they
 /// can minimise H = fuel + λ·dSOC/dt for λ ≤ 0 at any SOC. Within the band, from the end of
 /// `front` down: the candidates within [`FRONT_TIE_BAND_KG_S`] of fuel of the staircase; with
-/// it, all that can tie with the least H within that band. The packed candidates fall into
-/// runs of rising (or equal) power, which are merged a power at a time; once the staircase
-/// reaches no fuel only candidates of more power and less fuel than the band can follow, and
-/// one pass adds them. The hull, right after the staircase in `front`: the staircase
+/// it, all that can tie with the least H within that band. The packed candidates that burn
+/// fuel fall into runs of rising (or equal) power, which are merged a power at a time with the
+/// least (power, then fuel) of those that burn none — the staircase ends there, so the others
+/// need no run; once the staircase reaches no fuel only candidates of more power and less fuel
+/// than the band can follow, and one pass adds them. The hull, right after the staircase in `front`: the staircase
 /// candidates on or less than [`HULL_KEEP_KG_S`] above its lower convex hull in the plane of
 /// (g, fuel), g = 2P/(1 + √(1 − 4κP)); it holds the least H and every candidate within
 /// [`HULL_KEEP_KG_S`] of it for any λ ≤ 0 at any SOC in [0, 1] (the kernel's head comment
@@ -216,25 +223,36 @@ pub fn candidate_front(
     kappa: f32,
 ) -> (usize, usize, usize) {
     let m = packed.len();
-    let (mut stop, mut pos, mut head) = (Vec::new(), Vec::new(), Vec::new());
-    for s in 0..m {
-        if s == 0 || packed[s][1] < packed[s - 1][1] {
+    let inf = [f32::INFINITY, f32::INFINITY];
+    // A run starts at a candidate that burns fuel where the one before burns none or has more
+    // power, and goes on while the power rises (or holds) and fuel is burnt.
+    let goes_on = |s: usize| {
+        s > 0 && packed[s][0] > 0.0 && packed[s - 1][0] > 0.0 && packed[s][1] >= packed[s - 1][1]
+    };
+    let (mut pos, mut head) = (Vec::new(), Vec::new());
+    let mut zero = inf;
+    for (s, &e) in packed.iter().enumerate() {
+        if e[0] <= 0.0 {
+            if candidate_front_less(e, zero) {
+                zero = e;
+            }
+        } else if !goes_on(s) {
             if pos.len() == MAX_RUNS {
                 return (0, 0, 0);
             }
-            if s > 0 {
-                stop.push(s);
-            }
             pos.push(s);
-            head.push(packed[s]);
+            head.push(e);
         }
     }
     let n_runs = pos.len();
-    if n_runs == 0 || m * (3 + MAX_RUNS) > MAX_MERGE_LOOPS {
+    if (n_runs == 0 && zero[0] == f32::INFINITY)
+        || m > CAND_MAX
+        || m * (4 + MAX_RUNS) > MAX_MERGE_LOOPS
+    {
         return (0, 0, 0);
     }
-    stop.push(m);
-    let inf = [f32::INFINITY, f32::INFINITY];
+    // The no-fuel head last, with no run after it.
+    head.push(zero);
     let (mut strict, mut near, mut ok) = (0, 0, true);
     let mut f_min = f32::INFINITY;
     let mut g = inf;
@@ -266,8 +284,8 @@ pub fn candidate_front(
         if key[0] < g[0] {
             g = key;
         }
-        pos[best] += 1;
-        head[best] = if pos[best] < stop[best] {
+        head[best] = if best < n_runs && pos[best] + 1 < m && goes_on(pos[best] + 1) {
+            pos[best] += 1;
             packed[pos[best]]
         } else {
             inf
@@ -414,6 +432,7 @@ mod tests {
     fn front_keeps_what_the_tie_rule_may_pick() {
         let mut rng = crate::evaluate::SplitMix64(7);
         let band_max = FRONT_TIE_BAND_KG_S;
+        let mut beyond = 0;
         for trial in 0..400 {
             let n = 1 + trial % 90;
             // Fuel in steps of 2e-7 kg/s (so that candidates fall within the band of each
@@ -436,6 +455,18 @@ mod tests {
             let mut room = vec![[0.0f32; 2]; 256];
             // κ = 0: g = P, as the test's H has it.
             let (n1, n2, n3) = candidate_front(&packed, &mut room, 0.0);
+            // Runs of fuel burnt and rising power: past MAX_RUNS no front.
+            let runs = (0..n)
+                .filter(|&s| {
+                    packed[s][0] > 0.0
+                        && (s == 0 || packed[s - 1][0] <= 0.0 || packed[s][1] < packed[s - 1][1])
+                })
+                .count();
+            if runs > MAX_RUNS {
+                assert_eq!((n1, n2, n3), (0, 0, 0), "trial {trial}: {runs} runs");
+                beyond += 1;
+                continue;
+            }
             assert!(n1 > 0, "trial {trial}");
             let staircase = room[..n1].to_vec();
             let mut all_front = staircase.clone();
@@ -503,6 +534,8 @@ mod tests {
                     .expect("on the staircase");
             }
         }
+        // Both sides of the bound are tried, most within it.
+        assert!((20..100).contains(&beyond), "{beyond} of 400 past MAX_RUNS");
     }
 
     /// The hull holds the least H of the staircase and everything tied within
