@@ -27,7 +27,7 @@
 // staircase ends at it. The front comes out of merging the runs and it. A staircase of length 0 (more than front_capacity, more runs or merge
 // work than one invocation may loop) means "search every admissible candidate".
 //
-// Right after the staircase, its hull: the staircase candidates that lie on, or less than
+// Right after the staircase, its hull (and again in the table's hull area, params.hull_base): the staircase candidates that lie on, or less than
 // HULL_KEEP_KG_S above, its lower convex hull in the plane of (g, fuel), g = 2P/(1 + √(1 − 4κP))
 // the voltage times the current of a pack drawing P at κ = R/U², here the highest over SOC
 // [0, 1] (candidate_hull_kappa). dSOC/dt is −g at the pack's own κ(SOC) ≤ κ, over U·Q,
@@ -457,6 +457,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var front = FrontBuilt(vec3<u32>(0u), 0.0, vec2<f32>(0.0));
     if params.build_front != 0u {
         front = candidate_front(base, t.count, t, candidate_hull_kappa(d));
+        // The hull again in the hull area, where the march reads it: the rows' hulls side by
+        // side rather than a region (~6 KB) apart, so that a probe's step-by-step reads hit
+        // the cache (its texel loads stalled on memory for a quarter of the march before).
+        if params.hull_base > 0u && front.n.z <= HULL_SLOT {
+            for (var i = 0u; i < front.n.z; i++) {
+                table[params.hull_base + row * HULL_SLOT + i] = hull[i].yz;
+            }
+        }
     }
     let info = vec3<f32>(f32(t.count), f32(front.n.x), f32(front.n.y + STEP_INFO_HULL_UNIT * front.n.z));
     step_info[row] = vec4<f32>(unmet, info);

@@ -4,7 +4,8 @@
 // next_step toward params.step_end over the candidate front of each step of the design's table
 // (shaders/candidate_table.wgsl, as the step's march info counts them: the staircase's entries
 // from entry n_slots of the step's region, with those within the band at the end of the front's
-// room where ties need them, or the staircase's hull right after it where that suffices; the
+// room where ties need them, or the staircase's hull right after it — read from its copy in
+// the table's hull area, params.hull_base — where that suffices; the
 // admissible candidates from its start where the front does not suffice),
 // stopping before a step that would take its loops past params.loop_budget (llvmpipe silently
 // ends an invocation's loops after 65 535 iterations); the host dispatches again until every
@@ -303,6 +304,10 @@ fn main(
                     gap = params.front_capacity - n;
                 } else if n_hull > 0u && pmp_hull_use(d, soc, lambda, u, r, dt, lo_power, hi, probe) {
                     at += n_strict;
+                    // The same hull in the table's hull area, next to the other steps'.
+                    if params.hull_base > 0u && n_hull <= HULL_SLOT {
+                        at = params.hull_base + row * HULL_SLOT;
+                    }
                     n = n_hull;
                     n1 = n;
                 }

@@ -24,7 +24,7 @@ use crate::gpu::kernel::{
 };
 use crate::layout::{
     candidate_slots, kernel_source, march_loop_budget, march_segments, step_entries, DesignGpu,
-    ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu, FRONT_CAPACITY, MARCH_INFO_WORDS,
+    ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu, FRONT_CAPACITY, HULL_SLOT, MARCH_INFO_WORDS,
 };
 use crate::model::Vehicle;
 use crate::sim::UNMET_TOL_NM;
@@ -292,7 +292,7 @@ impl GpuSweep {
 
     /// Designs in the device pool for a cycle of `n_steps` steps (the storage-binding limit).
     pub fn batch_size(&self, n_steps: usize, n_slots: u32) -> usize {
-        let per_design = n_steps as u64 * u64::from(step_entries(n_slots)) * 8;
+        let per_design = design_table_entries(n_steps, n_slots) * 8;
         let by_limit = max_items_per_binding(&self.ctx, per_design) as usize;
         by_limit
             .min(self.designs_per_texel_table(n_steps, n_slots))
@@ -302,7 +302,7 @@ impl GpuSweep {
     /// Designs whose candidate tables one texel table holds (the march reads them as one).
     fn designs_per_texel_table(&self, n_steps: usize, n_slots: u32) -> usize {
         let texels = u64::from(self.ctx.limits.max_texture_dimension_2d) * u64::from(TEXEL_ROW);
-        (texels / (n_steps as u64 * u64::from(step_entries(n_slots))).max(1)) as usize
+        (texels / design_table_entries(n_steps, n_slots).max(1)) as usize
     }
 
     /// One cycle: a pool of `batch_size` design slots on the device. Each round marches one
@@ -329,7 +329,7 @@ impl GpuSweep {
         }
         let gsteps: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
         let n_slots = candidate_slots(opt.ratios, opt.torques);
-        let per_design = n_steps as u64 * u64::from(step_entries(n_slots)) * 8;
+        let per_design = design_table_entries(n_steps, n_slots) * 8;
         if max_items_per_binding(ctx, per_design) == 0
             || self.designs_per_texel_table(n_steps, n_slots) == 0
         {
@@ -344,12 +344,21 @@ impl GpuSweep {
         }
         let pool = self.batch_size(n_steps, n_slots).min(designs.len());
         let steps_buf = storage_buffer(ctx, "steps", &gsteps);
-        // The tables are written to buffers and copied into texel tables for the march.
+        // The tables are written to buffers and copied into texel tables for the march: the
+        // designs' regions, then their hull areas (`SweepParamsGpu::hull_base`).
         let design_entries = n_steps as u64 * u64::from(step_entries(n_slots));
+        let design_hull_entries = n_steps as u64 * u64::from(HULL_SLOT);
+        let hull_base = pool as u64 * design_entries;
+        let hull_base_u32 = u32::try_from(hull_base).map_err(|_| {
+            HevxError::Invalid(format!(
+                "cycle `{}`: a pool of {pool} candidate tables exceeds 2^32 entries",
+                c.name
+            ))
+        })?;
         let design_march_texels = (n_steps * MARCH_INFO_WORDS / 4) as u64;
         let needs = PoolNeeds {
             designs: pool as u64,
-            table_texels: pool as u64 * design_entries,
+            table_texels: hull_base + pool as u64 * design_hull_entries,
             info_rows: (pool * n_steps) as u64,
             march_texels: pool as u64 * design_march_texels,
         };
@@ -414,6 +423,7 @@ impl GpuSweep {
                         let p = SweepParamsGpu {
                             design_begin: k as u32,
                             build_front: 1,
+                            hull_base: hull_base_u32,
                             ..self.params(n_steps, opt, n_slots, 1, 0, table_wg[0] * WORKGROUP)
                         };
                         uniform_buffer(ctx, "table params", &p)
@@ -439,6 +449,14 @@ impl GpuSweep {
                     let k = k as u64;
                     table_tex
                         .copy_from(ctx, table_buf, k * design_entries, design_entries)
+                        .map_err(gpu_err)?;
+                    table_tex
+                        .copy_from(
+                            ctx,
+                            table_buf,
+                            hull_base + k * design_hull_entries,
+                            design_hull_entries,
+                        )
                         .map_err(gpu_err)?;
                     march_tex
                         .copy_from(ctx, march_buf, k * design_march_texels, design_march_texels)
@@ -527,6 +545,7 @@ impl GpuSweep {
                 &front,
                 opt,
                 n_slots,
+                hull_base_u32,
             )?;
             stats.march_s += t0.elapsed().as_secs_f64();
             stats.rounds += 1;
@@ -585,7 +604,7 @@ impl GpuSweep {
             design_begin: 0,
             build_front: 1,
             front_capacity: FRONT_CAPACITY,
-            _pad1: 0,
+            hull_base: 0,
             _pad2: 0,
         }
     }
@@ -610,7 +629,17 @@ impl GpuSweep {
             step_info,
             n_slots as usize,
         );
-        let t = TexelTable::upload(ctx, "table", wgpu::TextureFormat::Rg32Float, table)
+        // The table with its hull area after it, as a sweep lays it out.
+        let hull_base = u32::try_from(table.len()).map_err(|_| {
+            HevxError::Invalid(format!("a table of {} entries is too large", table.len()))
+        })?;
+        let mut with_hulls = table.to_vec();
+        with_hulls.extend(crate::cpu::candidate_table::candidate_hull_area(
+            table,
+            step_info,
+            n_slots as usize,
+        ));
+        let t = TexelTable::upload(ctx, "table", wgpu::TextureFormat::Rg32Float, &with_hulls)
             .map_err(gpu_err)?;
         let i = TexelTable::upload(ctx, "march info", wgpu::TextureFormat::Rgba32Float, &march)
             .map_err(gpu_err)?;
@@ -627,7 +656,7 @@ impl GpuSweep {
             .map(|p| ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0))
             .collect();
         Ok(self
-            .run_probes(&d, &t, &i, probes, &start, &front, opt, n_slots)?
+            .run_probes(&d, &t, &i, probes, &start, &front, opt, n_slots, hull_base)?
             .0)
     }
 
@@ -647,6 +676,7 @@ impl GpuSweep {
         front: &[u32],
         opt: &OptimalParams,
         n_slots: u32,
+        hull_base: u32,
     ) -> Result<(Vec<ProbeStateGpu>, usize)> {
         let ctx = &self.ctx;
         let n_steps = front.len();
@@ -663,7 +693,10 @@ impl GpuSweep {
             workgroups_for(ctx, (probes.len() as u32).div_ceil(per_group), 1).map_err(gpu_err)?;
         let probes_buf = storage_buffer(ctx, "probes", probes);
         let states_buf = storage_buffer(ctx, "probe states", start);
-        let p = self.params(n_steps, opt, n_slots, 0, probes.len(), wg[0]);
+        let p = SweepParamsGpu {
+            hull_base,
+            ..self.params(n_steps, opt, n_slots, 0, probes.len(), wg[0])
+        };
         let params_buf = uniform_buffer(ctx, "sweep params", &p);
         let set: Vec<Bound> = vec![
             (&params_buf).into(),
@@ -838,6 +871,12 @@ fn front_or_all(info: &[f32; 4]) -> f32 {
         (s, _, _) if s > 0 => s as f32,
         _ => info[1],
     }
+}
+
+/// Entries one design's candidate table takes on a cycle of `n_steps`: its steps' regions and
+/// its rows of the hull area.
+fn design_table_entries(n_steps: usize, n_slots: u32) -> u64 {
+    n_steps as u64 * u64::from(step_entries(n_slots) + HULL_SLOT)
 }
 
 /// Probes a round fills with speculation: on a software adapter a workgroup a core (its

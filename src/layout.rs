@@ -206,7 +206,11 @@ pub struct SweepParamsGpu {
     pub build_front: u32,
     /// Entries of a step's front after its `n_slots` candidates ([`FRONT_CAPACITY`]).
     pub front_capacity: u32,
-    pub _pad1: u32,
+    /// Entry of the candidate table where its hull area starts: row r's hull (when it has
+    /// at most [`HULL_SLOT`] candidates) again at `hull_base + r · HULL_SLOT`, so that a
+    /// probe marching step by step reads its hulls from neighbouring memory. 0: no hull area
+    /// (`candidate_table` writes none, `pmp_sweep` reads each hull in its step's region).
+    pub hull_base: u32,
     pub _pad2: u32,
 }
 
@@ -356,6 +360,12 @@ pub const HULL_KEEP_KG_S: f32 = 2e-8;
 /// Most candidates of a step's hull (a longer one is not built: the march then searches the
 /// staircase). Mirrors `HULL_MAX` in `shaders/candidate_table.wgsl`.
 pub const HULL_MAX: u32 = 64;
+
+/// Entries a row takes in the candidate table's hull area (see
+/// [`SweepParamsGpu::hull_base`]): hulls of up to this many candidates are copied there (all
+/// but ~0.2 % of them on UDDS, US06 and HWFET); longer ones are read in their step's region.
+/// Mirrors `HULL_SLOT` in `shaders/shared/layout.wgsl`.
+pub const HULL_SLOT: u32 = 32;
 
 /// A step's `step_info.w` holds the front's candidates within the band plus this many times
 /// the candidates of its hull. Mirrors `STEP_INFO_HULL_UNIT` in `shaders/shared/layout.wgsl`.

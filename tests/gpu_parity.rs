@@ -10,7 +10,7 @@ use hevx::gpu::kernel::{
     output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, ComputeKernel,
 };
 use hevx::layout::{
-    candidate_slots, kernel_source, step_entries, DesignGpu, StepGpu, SweepParamsGpu,
+    candidate_slots, kernel_source, step_entries, DesignGpu, StepGpu, SweepParamsGpu, HULL_SLOT,
     MARCH_INFO_WORDS,
 };
 use hevx::model::Vehicle;
@@ -30,11 +30,25 @@ fn device_table(
     opt: &OptimalParams,
     build_front: bool,
 ) -> DeviceTable {
+    device_table_with(g, vehicles, steps, opt, build_front, false)
+}
+
+/// [`device_table`], with the table's hull area after its regions when `hull_area`.
+fn device_table_with(
+    g: &GpuSweep,
+    vehicles: &[Vehicle],
+    steps: &[hevx::cycle::Step],
+    opt: &OptimalParams,
+    build_front: bool,
+    hull_area: bool,
+) -> DeviceTable {
     let ctx = &g.ctx;
     let n_slots = candidate_slots(opt.ratios, opt.torques);
     let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
     let gs: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
     let n = gd.len() * steps.len();
+    let regions = n * step_entries(n_slots) as usize;
+    let entries = regions + if hull_area { n * HULL_SLOT as usize } else { 0 };
     let wg = workgroups_for(ctx, n as u32, 64).unwrap();
     let params = SweepParamsGpu {
         n_steps: steps.len() as u32,
@@ -46,6 +60,7 @@ fn device_table(
         step_end: steps.len() as u32,
         front_capacity: hevx::layout::FRONT_CAPACITY,
         build_front: u32::from(build_front),
+        hull_base: if hull_area { regions as u32 } else { 0 },
         ..bytemuck::Zeroable::zeroed()
     };
     let k = ComputeKernel::new(
@@ -59,13 +74,13 @@ fn device_table(
     let pb = uniform_buffer(ctx, "p", &params);
     let db = storage_buffer(ctx, "d", &gd);
     let sb = storage_buffer(ctx, "s", &gs);
-    let tb = output_buffer(ctx, "t", n as u64 * u64::from(step_entries(n_slots)) * 8);
+    let tb = output_buffer(ctx, "t", entries as u64 * 8);
     let ib = output_buffer(ctx, "i", n as u64 * 16);
     let mb = output_buffer(ctx, "m", (n * MARCH_INFO_WORDS) as u64 * 4);
     k.dispatch(ctx, &[&pb, &db, &sb, &tb, &ib, &mb], wg)
         .unwrap();
     (
-        read_buffer(ctx, &tb, n * step_entries(n_slots) as usize).unwrap(),
+        read_buffer(ctx, &tb, entries).unwrap(),
         read_buffer(ctx, &ib, n).unwrap(),
         read_buffer(ctx, &mb, n).unwrap(),
     )
@@ -222,6 +237,44 @@ fn candidate_front_kernel_matches_its_twin() {
         same_len * 10 >= rows * 9,
         "{same_len} of {rows} fronts of the same length"
     );
+}
+
+/// With a hull area the kernel writes each row's hull again there, as the twin lays it out
+/// from the table's regions (what `GpuSweep::march_table` uploads), and leaves the regions as
+/// they are without one.
+#[test]
+fn candidate_hull_area_kernel_matches_its_twin() {
+    let Some(g) = sweep() else { return };
+    let opt = OptimalParams::default();
+    let n_slots = candidate_slots(opt.ratios, opt.torques) as usize;
+    let vehicles = table_designs();
+    for name in ["udds", "us06"] {
+        let steps = cycle::built_in(name).unwrap().steps();
+        let (plain, plain_info, _) = device_table(&g, &vehicles, &steps, &opt, true);
+        let (table, info, _) = device_table_with(&g, &vehicles, &steps, &opt, true, true);
+        let regions = plain.len();
+        assert_eq!(&table[..regions], &plain[..], "{name}: regions");
+        assert_eq!(info, plain_info, "{name}: step info");
+        let want = hevx::cpu::candidate_table::candidate_hull_area(&plain, &info, n_slots);
+        assert_eq!(&table[regions..], &want[..], "{name}: hull area");
+        // Hulls that fit are copied (all but a few); the longest are left to their regions.
+        let hulls = info
+            .iter()
+            .map(|i| hevx::layout::step_info_front(i).2)
+            .filter(|&h| h > 0);
+        let (fit, long): (Vec<u32>, Vec<u32>) = hulls.partition(|&h| h <= HULL_SLOT);
+        assert!(
+            fit.len() > 50 * long.len(),
+            "{name}: {} fit, {} longer",
+            fit.len(),
+            long.len()
+        );
+        assert!(
+            want.iter().filter(|e| e[1] != 0.0 || e[0] != 0.0).count()
+                >= fit.iter().sum::<u32>() as usize * 9 / 10,
+            "{name}: the hull area holds the hulls"
+        );
+    }
 }
 
 /// The device's marches equal the f32 twin's on the same table, probe by probe.

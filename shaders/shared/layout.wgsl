@@ -89,7 +89,9 @@ struct SweepParamsGpu {
     design_begin: u32,
     build_front: u32,
     front_capacity: u32,
-    _pad1: u32,
+    // Entry of the candidate table where its hull area starts (row r's hull again at
+    // hull_base + r · HULL_SLOT); 0: none.
+    hull_base: u32,
     _pad2: u32,
 }
 
@@ -126,6 +128,9 @@ const HULL_KEEP_KG_S: f32 = 2e-8;
 // step_info.w = (front candidates within the band) + STEP_INFO_HULL_UNIT · (hull candidates).
 // Mirrors STEP_INFO_HULL_UNIT in src/layout.rs.
 const STEP_INFO_HULL_UNIT: u32 = 256u;
+// Entries a row takes in the candidate table's hull area (SweepParamsGpu.hull_base). Mirrors
+// HULL_SLOT in src/layout.rs.
+const HULL_SLOT: u32 = 32u;
 // Entries kept for a step's candidate front (params.front_capacity is this). Mirrors
 // FRONT_CAPACITY in src/layout.rs.
 const FRONT_CAPACITY: u32 = 224u;

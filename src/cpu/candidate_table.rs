@@ -11,7 +11,7 @@
 use crate::cycle::Step;
 use crate::layout::{
     candidate_slots, step_entries, DesignGpu, StepGpu, FRONT_CAPACITY, FRONT_TIE_BAND_KG_S,
-    HULL_KEEP_KG_S, HULL_MAX, MARCH_INFO_WORDS, STEP_INFO_HULL_UNIT,
+    HULL_KEEP_KG_S, HULL_MAX, HULL_SLOT, MARCH_INFO_WORDS, STEP_INFO_HULL_UNIT,
 };
 use crate::model::cvt::cvt_ratio_grid;
 use crate::model::engine::engine_max_torque;
@@ -398,6 +398,30 @@ pub fn candidate_march_info(
             [dt, i[1], i[2], i[3], lo, hi[0], hi[1], 0.0]
         })
         .collect()
+}
+
+/// The hull area of a table (as the kernel writes it from `params.hull_base` on, with the
+/// rows' `step_info` and regions of `table`): [`HULL_SLOT`] entries a row, its step's hull
+/// where that has at most [`HULL_SLOT`] candidates, zeros elsewhere. `pmp_sweep` reads a
+/// hull there rather than in its step's region, so that a probe's reads of one step after
+/// another lie side by side.
+pub fn candidate_hull_area(
+    table: &[[f32; 2]],
+    step_info: &[[f32; 4]],
+    n_slots: usize,
+) -> Vec<[f32; 2]> {
+    let per_step = n_slots + FRONT_CAPACITY as usize;
+    let slot = HULL_SLOT as usize;
+    let mut area = vec![[0.0f32; 2]; step_info.len() * slot];
+    for (row, i) in step_info.iter().enumerate() {
+        let (strict, _, hull) = crate::layout::step_info_front(i);
+        let (strict, hull) = (strict as usize, hull as usize);
+        if hull <= slot {
+            let at = row * per_step + n_slots + strict;
+            area[row * slot..][..hull].copy_from_slice(&table[at..at + hull]);
+        }
+    }
+    area
 }
 
 /// The whole table of one design on a cycle's steps: (table, step info).
