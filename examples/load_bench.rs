@@ -1,5 +1,6 @@
 //! Loads whose address differs across a SIMD vector's lanes, from a storage buffer against a
-//! texture (what `gpu::TexelTable` is for), timed on the adapter `WGPU_ADAPTER_NAME` /
+//! sampled texture and a read-only storage texture (what `gpu::TexelTable` is bound as), timed
+//! on the adapter `WGPU_ADAPTER_NAME` /
 //! `WGPU_BACKEND` choose: each of 4096 invocations makes 4000 dependent loads of an `rg32float`
 //! entry. Measures; asserts nothing.
 //!
@@ -33,7 +34,9 @@ fn main() {
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
         format: wgpu::TextureFormat::Rg32Float,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
     let mut enc = ctx.device.create_command_encoder(&Default::default());
@@ -71,6 +74,8 @@ fn main() {
          fn fetch(e: u32) -> vec2<f32> { return t[e]; }"),
         ("texture", "@group(0) @binding(0) var t: texture_2d<f32>;
          fn fetch(e: u32) -> vec2<f32> { return textureLoad(t, vec2<u32>(e & 8191u, e >> 13u), 0).xy; }"),
+        ("storage texture", "@group(0) @binding(0) var t: texture_storage_2d<rg32float, read>;
+         fn fetch(e: u32) -> vec2<f32> { return textureLoad(t, vec2<u32>(e & 8191u, e >> 13u)).xy; }"),
     ] {
         let wgsl = format!("{src}
          @group(0) @binding(1) var<storage, read_write> o: array<f32>;

@@ -17,15 +17,14 @@
 @group(0) @binding(0) var<uniform> params: SweepParamsGpu;
 @group(0) @binding(1) var<storage, read> designs: array<DesignGpu>;
 // The candidate table: (fuel kg/s, battery power W) per entry, as a texel table (rg32float;
-// see texel_at): llvmpipe fetches texels of differing addresses across its SIMD vector several
-// times faster than it loads them from a storage buffer (lane by lane, through memory).
-@group(0) @binding(2) var table: texture_2d<f32>;
+// see texel_at, which says why a read-only storage texture).
+@group(0) @binding(2) var table: texture_storage_2d<rg32float, read>;
 @group(0) @binding(3) var<storage, read> probes: array<ProbeGpu>;
 @group(0) @binding(4) var<storage, read_write> states: array<ProbeStateGpu>;
 // MARCH_INFO_WORDS words a step (candidate_table.wgsl): dt, admissible candidates, staircase,
 // step_info.w, the staircase's least power, its most power's fuel and power, 0; two
 // rgba32float texels of a texel table.
-@group(0) @binding(5) var march_info: texture_2d<f32>;
+@group(0) @binding(5) var march_info: texture_storage_2d<rgba32float, read>;
 
 
 // dSOC/dt for terminal power p at (U, R), 1/s; ok = false beyond the voltage limit.
@@ -69,7 +68,7 @@ fn pmp_entry(at: u32, s: u32, n1: u32, gap: u32) -> u32 {
 
 // Entry `e` of the candidate table: (fuel kg/s, battery power W).
 fn pmp_table(e: u32) -> vec2<f32> {
-    return texel_at(table, e).xy;
+    return texel_at(table, e);
 }
 
 
@@ -275,8 +274,8 @@ fn main(
         let region = row * (params.n_slots + params.front_capacity);
         // The step's march info: dt, (admissible candidates, staircase, step_info.w), the
         // staircase's least power and its most-power entry.
-        let m0 = texel_at(march_info, 2u * row);
-        let m1 = texel_at(march_info, 2u * row + 1u);
+        let m0 = texel4_at(march_info, 2u * row);
+        let m1 = texel4_at(march_info, 2u * row + 1u);
         let dt = m0.x;
         let counts = m0.yzw;
         let lo_power = m1.x;

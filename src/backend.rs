@@ -216,10 +216,10 @@ impl GpuSweep {
             &[
                 Uniform,
                 ReadOnlyStorage,
-                Texture,
+                StorageTexture(wgpu::TextureFormat::Rg32Float),
                 ReadOnlyStorage,
                 Storage,
-                Texture,
+                StorageTexture(wgpu::TextureFormat::Rgba32Float),
             ],
         )
         .map_err(gpu_err)?;

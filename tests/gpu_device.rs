@@ -262,12 +262,12 @@ fn fallback_adapter_is_software() {
     }
 }
 
-/// `out[i] = texel_at(t, first + i).xy` for i < count, with the shared `texel_at`.
+/// `out[i] = texel_at(t, first + i)` for i < count, with the shared `texel_at`.
 const TEXEL_WGSL: &str = "
 struct Params { first: u32, count: u32, _pad1: u32, _pad2: u32 }
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var t: texture_2d<f32>;
+@group(0) @binding(1) var t: texture_storage_2d<rg32float, read>;
 @group(0) @binding(2) var<storage, read_write> out: array<vec2<f32>>;
 
 @compute @workgroup_size(64)
@@ -275,7 +275,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>,
         @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = gid.x + gid.y * (nwg.x * 64u);
     if (i >= params.count) { return; }
-    out[i] = texel_at(t, params.first + i).xy;
+    out[i] = texel_at(t, params.first + i);
 }
 ";
 
@@ -288,7 +288,11 @@ fn read_texels(ctx: &GpuContext, table: &TexelTable, first: u32, count: u32) -> 
         "texels",
         &source,
         "main",
-        &[Binding::Uniform, Binding::Texture, Binding::Storage],
+        &[
+            Binding::Uniform,
+            Binding::StorageTexture(wgpu::TextureFormat::Rg32Float),
+            Binding::Storage,
+        ],
     )
     .expect("the texel kernel builds");
     let params = uniform_buffer(ctx, "params", &[first, count, 0, 0]);

@@ -142,7 +142,21 @@ const MARCH_INFO_WORDS: u32 = 8u;
 const TEXEL_ROW: u32 = 8192u;
 const TEXEL_ROW_SHIFT: u32 = 13u;
 
-// Texel `e` of a texel table.
-fn texel_at(t: texture_2d<f32>, e: u32) -> vec4<f32> {
-    return textureLoad(t, vec2<u32>(e & (TEXEL_ROW - 1u), e >> TEXEL_ROW_SHIFT), 0);
+// Where texel `e` of a texel table lies.
+fn texel_coords(e: u32) -> vec2<u32> {
+    return vec2<u32>(e & (TEXEL_ROW - 1u), e >> TEXEL_ROW_SHIFT);
+}
+
+// Texel `e` of an rg32float texel table, bound as a read-only storage texture: llvmpipe loads
+// a storage texture's texels of differing addresses across its SIMD vector several times
+// faster than a storage buffer's (lane by lane, through memory), and faster than a sampled
+// texture's, whose textureLoad in a compute shader gathers the mip level's layout lane by lane
+// too (pmp_sweep's marches took a third longer through one).
+fn texel_at(t: texture_storage_2d<rg32float, read>, e: u32) -> vec2<f32> {
+    return textureLoad(t, texel_coords(e)).xy;
+}
+
+// Texel `e` of an rgba32float texel table (as texel_at).
+fn texel4_at(t: texture_storage_2d<rgba32float, read>, e: u32) -> vec4<f32> {
+    return textureLoad(t, texel_coords(e));
 }

@@ -42,9 +42,9 @@ pub enum Binding {
     ReadOnlyStorage,
     /// `var<storage, read_write>`; the buffer needs `STORAGE` usage (see [`output_buffer`]).
     Storage,
-    /// `texture_2d<f32>` read with `textureLoad` (unfilterable float: `rg32float`,
+    /// `texture_storage_2d<FORMAT, read>` read with `textureLoad` (`rg32float`,
     /// `rgba32float`); bound as a texture view (see [`TexelTable`]).
-    Texture,
+    StorageTexture(wgpu::TextureFormat),
 }
 
 impl Binding {
@@ -53,11 +53,11 @@ impl Binding {
             Binding::Uniform => wgpu::BufferBindingType::Uniform,
             Binding::ReadOnlyStorage => wgpu::BufferBindingType::Storage { read_only: true },
             Binding::Storage => wgpu::BufferBindingType::Storage { read_only: false },
-            Binding::Texture => {
-                return wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+            Binding::StorageTexture(format) => {
+                return wgpu::BindingType::StorageTexture {
+                    access: wgpu::StorageTextureAccess::ReadOnly,
+                    format,
                     view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
                 }
             }
         };
@@ -72,7 +72,7 @@ impl Binding {
         match self {
             Binding::Uniform => wgpu::BufferUsages::UNIFORM,
             Binding::ReadOnlyStorage | Binding::Storage => wgpu::BufferUsages::STORAGE,
-            Binding::Texture => wgpu::BufferUsages::empty(),
+            Binding::StorageTexture(_) => wgpu::BufferUsages::empty(),
         }
     }
 }
@@ -103,9 +103,11 @@ pub const TEXEL_ROW: u32 = 8192;
 
 /// A table of texels laid out as a storage buffer of the same texels is: texel `e` at
 /// (e mod [`TEXEL_ROW`], e / [`TEXEL_ROW`]) of a 2-D texture, filled from such a buffer with
-/// [`TexelTable::copy_from`]. A software adapter (llvmpipe) fetches texels of differing
+/// [`TexelTable::copy_from`], and bound as a read-only storage texture
+/// ([`Binding::StorageTexture`]). A software adapter (llvmpipe) loads texels of differing
 /// addresses across a SIMD vector much faster than it loads them from a storage buffer, which
-/// it does lane by lane through memory.
+/// it does lane by lane through memory, and faster than from a sampled texture, whose
+/// `textureLoad` in a compute shader gathers the mip level's layout lane by lane too.
 #[derive(Debug)]
 pub struct TexelTable {
     pub texture: wgpu::Texture,
@@ -157,7 +159,9 @@ impl TexelTable {
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
                 format,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::STORAGE_BINDING
+                    | wgpu::TextureUsages::COPY_DST,
                 view_formats: &[],
             })
         });
@@ -505,8 +509,8 @@ impl ComputeKernel {
             }
             for (i, (bound, binding)) in buffers.iter().zip(&self.bindings).enumerate() {
                 match (bound, binding) {
-                    (Bound::Texture(_), Binding::Texture) => {}
-                    (Bound::Buffer(buffer), b) if *b != Binding::Texture => {
+                    (Bound::Texture(_), Binding::StorageTexture(_)) => {}
+                    (Bound::Buffer(buffer), b) if !matches!(b, Binding::StorageTexture(_)) => {
                         if !buffer.usage().contains(binding.usage()) {
                             return Err(fail(format!(
                                 "binding {i} is {binding:?} but its buffer has usage {:?}",
