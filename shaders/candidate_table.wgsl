@@ -27,22 +27,31 @@
 // staircase ends at it. The front comes out of merging the runs and it. A staircase of length 0 (more than front_capacity, more runs or merge
 // work than one invocation may loop) means "search every admissible candidate".
 //
-// Right after the staircase, its hull (and again in the table's hull area, params.hull_base): the staircase candidates that lie on, or less than
-// HULL_KEEP_KG_S above, its lower convex hull in the plane of (g, fuel), g = 2P/(1 + √(1 − 4κP))
-// the voltage times the current of a pack drawing P at κ = R/U², here the highest over SOC
-// [0, 1] (candidate_hull_kappa). dSOC/dt is −g at the pack's own κ(SOC) ≤ κ, over U·Q,
-// and H = fuel + λ·dSOC/dt is linear in (g_κ(SOC), fuel); a candidate above the chord of two
-// others by d at κ is above it by at least d at any κ' ≤ κ (g_κ' is a concave function of g_κ
-// there), so its H is at least d above the least H of any λ ≤ 0 at any SOC in [0, 1]. So the
-// hull holds the least H and every candidate tied within HULL_KEEP_KG_S of it: typically ~14 of
-// a staircase of ~100 (none where it exceeds HULL_MAX or the room).
+// Right after the staircase, its hull (and again in the table's hull area, params.hull_base):
+// the staircase candidates that lie on, or less than HULL_KEEP_KG_S above, its lower convex
+// hull in the plane of (g, fuel), g = 2P/(1 + √(1 − 4κP)) the voltage times the current of a
+// pack drawing P at κ = R/U², here the highest over SOC [0, 1] (candidate_hull_kappa). dSOC/dt
+// is −g at the pack's own κ(SOC) ≤ κ, over U·Q, and H = fuel + λ·dSOC/dt is linear in
+// (g_κ(SOC), fuel); a candidate above the chord of two others by d at κ is above it by at least
+// d at any κ' ≤ κ (g_κ' is a concave function of g_κ there), so its H is at least d above the
+// least H of any λ ≤ 0 at any SOC in [0, 1]. So the hull holds the least H and every candidate
+// tied within HULL_KEEP_KG_S of it: typically ~14 of a staircase of ~100 (none where it exceeds
+// HULL_MAX or the room).
 
 @group(0) @binding(0) var<uniform> params: SweepParamsGpu;
 @group(0) @binding(1) var<storage, read> designs: array<DesignGpu>;
 @group(0) @binding(2) var<storage, read> steps: array<StepGpu>;
-@group(0) @binding(3) var<storage, read_write> table: array<vec2<f32>>;
+// The candidate table and the march info, written straight into the texel tables pmp_sweep
+// reads (write-only storage textures; see texel_coords): with storage buffers, copying them
+// into the texel tables took 14 % of the tables' time on llvmpipe.
+@group(0) @binding(3) var table: texture_storage_2d<rg32float, write>;
 @group(0) @binding(4) var<storage, read_write> step_info: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> march_info: array<vec4<f32>>;
+@group(0) @binding(5) var march_info: texture_storage_2d<rgba32float, write>;
+
+// Writes entry `e` of the candidate table: (fuel kg/s, battery power W).
+fn candidate_table_write(e: u32, v: vec2<f32>) {
+    textureStore(table, texel_coords(e), vec4<f32>(v, 0.0, 0.0));
+}
 
 // Most runs of rising power among the candidates that burn fuel a step's candidates may fall
 // into for a front to be built: one a CVT ratio (its engine-on torques) on the default grid of
@@ -137,7 +146,7 @@ fn candidate_table_put(tally: Tally, slot: u32, c: StepCost) -> Tally {
                     t.n_tail += 1u;
                 }
             }
-            table[at] = e;
+            candidate_table_write(at, e);
             if t.pack {
                 cand[min(t.count, CAND_MAX - 1u)] = e;
             }
@@ -152,7 +161,7 @@ fn candidate_table_fill(base: u32, d: DesignGpu, dm: Demand, key_off: bool, limi
     let pack = params.build_front != 0u;
     if !pack {
         for (var s = 0u; s < params.n_slots; s++) {
-            table[base + s] = vec2<f32>(-1.0, 0.0);
+            candidate_table_write(base + s, vec2<f32>(-1.0, 0.0));
         }
     }
     let p_max = d.bat_power_max_w;
@@ -409,18 +418,18 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
     // The front into the table, and the staircase's hull built from it.
     for (var i = 0u; i < fr.strict; i++) {
         let g = room[i];
-        table[fr.out + i] = g;
+        candidate_table_write(fr.out + i, g);
         fr = candidate_hull_push(fr, g);
     }
     for (var i = params.front_capacity - fr.near; i < params.front_capacity; i++) {
-        table[fr.out + i] = room[i];
+        candidate_table_write(fr.out + i, room[i]);
     }
     // The hull right after the staircase, where it was built and fits.
     var n_hull = 0u;
     if fr.hull_ok && fr.strict + fr.near + fr.n_hull <= params.front_capacity {
         n_hull = fr.n_hull;
         for (var i = 0u; i < n_hull; i++) {
-            table[fr.out + fr.strict + i] = hull[i].yz;
+            candidate_table_write(fr.out + fr.strict + i, hull[i].yz);
         }
     }
     return FrontBuilt(vec3<u32>(fr.strict, fr.near, n_hull), fr.lo_power, fr.hi);
@@ -462,12 +471,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         // the cache (its texel loads stalled on memory for a quarter of the march before).
         if params.hull_base > 0u && front.n.z <= HULL_SLOT {
             for (var i = 0u; i < front.n.z; i++) {
-                table[params.hull_base + row * HULL_SLOT + i] = hull[i].yz;
+                candidate_table_write(params.hull_base + row * HULL_SLOT + i, hull[i].yz);
             }
         }
     }
     let info = vec3<f32>(f32(t.count), f32(front.n.x), f32(front.n.y + STEP_INFO_HULL_UNIT * front.n.z));
     step_info[row] = vec4<f32>(unmet, info);
-    march_info[2u * row] = vec4<f32>(s.dt_s, info);
-    march_info[2u * row + 1u] = vec4<f32>(front.lo_power, front.hi, 0.0);
+    textureStore(march_info, texel_coords(2u * row), vec4<f32>(s.dt_s, info));
+    textureStore(march_info, texel_coords(2u * row + 1u), vec4<f32>(front.lo_power, front.hi, 0.0));
 }

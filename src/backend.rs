@@ -79,10 +79,8 @@ pub struct GpuSweep {
 struct PoolResources {
     designs: wgpu::Buffer,
     table_tex: TexelTable,
-    table_buf: wgpu::Buffer,
     info: wgpu::Buffer,
     march_tex: TexelTable,
-    march_buf: wgpu::Buffer,
 }
 
 /// What a cycle needs of the pool: designs, table texels, step-info rows, march-info texels.
@@ -101,7 +99,7 @@ impl PoolResources {
             "designs",
             &vec![DesignGpu::zeroed(); n.designs as usize],
         );
-        let (table_tex, table_buf) = TexelTable::with_buffer(
+        let table_tex = TexelTable::new(
             ctx,
             "candidate table",
             wgpu::TextureFormat::Rg32Float,
@@ -109,7 +107,7 @@ impl PoolResources {
         )
         .map_err(gpu_err)?;
         let info = output_buffer(ctx, "step info", n.info_rows * 16);
-        let (march_tex, march_buf) = TexelTable::with_buffer(
+        let march_tex = TexelTable::new(
             ctx,
             "march info",
             wgpu::TextureFormat::Rgba32Float,
@@ -119,14 +117,12 @@ impl PoolResources {
         Ok(PoolResources {
             designs,
             table_tex,
-            table_buf,
             info,
             march_tex,
-            march_buf,
         })
     }
 
-    /// Whether these hold what `n` asks for (each table's buffer is laid out as the table).
+    /// Whether these hold what `n` asks for.
     fn fits(&self, n: PoolNeeds) -> bool {
         self.designs.size() >= n.designs * std::mem::size_of::<DesignGpu>() as u64
             && self.table_tex.texels() >= n.table_texels
@@ -174,15 +170,15 @@ impl SweepStats {
     }
 }
 
-/// The bindings of `candidate_table`: params, designs, steps, then the table, step info and
-/// march info it writes.
+/// The bindings of `candidate_table`: params, designs, steps, then the table (a texel table),
+/// step info and march info (a texel table) it writes.
 pub const TABLE_BINDINGS: &[Binding] = &[
     Binding::Uniform,
     Binding::ReadOnlyStorage,
     Binding::ReadOnlyStorage,
+    Binding::WriteStorageTexture(wgpu::TextureFormat::Rg32Float),
     Binding::Storage,
-    Binding::Storage,
-    Binding::Storage,
+    Binding::WriteStorageTexture(wgpu::TextureFormat::Rgba32Float),
 ];
 
 impl GpuSweep {
@@ -372,10 +368,8 @@ impl GpuSweep {
         let PoolResources {
             designs: designs_buf,
             table_tex,
-            table_buf,
             info: info_buf,
             march_tex,
-            march_buf,
         } = &res;
         let table_wg = workgroups_for(ctx, n_steps as u32, WORKGROUP).map_err(gpu_err)?;
         let distance_m: f64 = steps.iter().map(|s| s.v_mean_mps * s.dt_s).sum();
@@ -429,39 +423,24 @@ impl GpuSweep {
                         uniform_buffer(ctx, "table params", &p)
                     })
                     .collect();
-                let sets: Vec<Vec<&wgpu::Buffer>> = params
+                // The kernel writes the table and the march info straight into the texel
+                // tables the march reads.
+                let sets: Vec<Vec<Bound>> = params
                     .iter()
                     .map(|p| {
                         vec![
-                            p,
-                            &designs_buf,
-                            &steps_buf,
-                            &table_buf,
-                            &info_buf,
-                            &march_buf,
+                            p.into(),
+                            designs_buf.into(),
+                            (&steps_buf).into(),
+                            table_tex.into(),
+                            info_buf.into(),
+                            march_tex.into(),
                         ]
                     })
                     .collect();
                 self.table_kernel
-                    .dispatch_sequence(ctx, &sets, table_wg)
+                    .dispatch_sequence_bound(ctx, &sets, table_wg)
                     .map_err(gpu_err)?;
-                for &k in &filled {
-                    let k = k as u64;
-                    table_tex
-                        .copy_from(ctx, table_buf, k * design_entries, design_entries)
-                        .map_err(gpu_err)?;
-                    table_tex
-                        .copy_from(
-                            ctx,
-                            table_buf,
-                            hull_base + k * design_hull_entries,
-                            design_hull_entries,
-                        )
-                        .map_err(gpu_err)?;
-                    march_tex
-                        .copy_from(ctx, march_buf, k * design_march_texels, design_march_texels)
-                        .map_err(gpu_err)?;
-                }
                 let info: Vec<[f32; 4]> =
                     read_buffer(ctx, info_buf, pool * n_steps).map_err(gpu_err)?;
                 for &k in &filled {

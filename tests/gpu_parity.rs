@@ -8,6 +8,7 @@ use hevx::cycle;
 use hevx::design::Design;
 use hevx::gpu::kernel::{
     output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, ComputeKernel,
+    TexelTable,
 };
 use hevx::layout::{
     candidate_slots, kernel_source, step_entries, DesignGpu, StepGpu, SweepParamsGpu, HULL_SLOT,
@@ -74,15 +75,23 @@ fn device_table_with(
     let pb = uniform_buffer(ctx, "p", &params);
     let db = storage_buffer(ctx, "d", &gd);
     let sb = storage_buffer(ctx, "s", &gs);
-    let tb = output_buffer(ctx, "t", entries as u64 * 8);
+    let tt = TexelTable::new(ctx, "t", wgpu::TextureFormat::Rg32Float, entries as u64).unwrap();
     let ib = output_buffer(ctx, "i", n as u64 * 16);
-    let mb = output_buffer(ctx, "m", (n * MARCH_INFO_WORDS) as u64 * 4);
-    k.dispatch(ctx, &[&pb, &db, &sb, &tb, &ib, &mb], wg)
-        .unwrap();
+    let march_texels = (n * MARCH_INFO_WORDS / 4) as u64;
+    let mt = TexelTable::new(ctx, "m", wgpu::TextureFormat::Rgba32Float, march_texels).unwrap();
+    let bound = [
+        (&pb).into(),
+        (&db).into(),
+        (&sb).into(),
+        (&tt).into(),
+        (&ib).into(),
+        (&mt).into(),
+    ];
+    k.dispatch_repeated_bound(ctx, &bound, wg, 1).unwrap();
     (
-        read_buffer(ctx, &tb, entries).unwrap(),
+        tt.read(ctx, entries as u64).unwrap(),
         read_buffer(ctx, &ib, n).unwrap(),
-        read_buffer(ctx, &mb, n).unwrap(),
+        mt.read(ctx, march_texels).unwrap(),
     )
 }
 

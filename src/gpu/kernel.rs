@@ -45,6 +45,9 @@ pub enum Binding {
     /// `texture_storage_2d<FORMAT, read>` read with `textureLoad` (`rg32float`,
     /// `rgba32float`); bound as a texture view (see [`TexelTable`]).
     StorageTexture(wgpu::TextureFormat),
+    /// `texture_storage_2d<FORMAT, write>` written with `textureStore`; bound as a texture
+    /// view (see [`TexelTable`]).
+    WriteStorageTexture(wgpu::TextureFormat),
 }
 
 impl Binding {
@@ -53,12 +56,17 @@ impl Binding {
             Binding::Uniform => wgpu::BufferBindingType::Uniform,
             Binding::ReadOnlyStorage => wgpu::BufferBindingType::Storage { read_only: true },
             Binding::Storage => wgpu::BufferBindingType::Storage { read_only: false },
-            Binding::StorageTexture(format) => {
+            Binding::StorageTexture(format) | Binding::WriteStorageTexture(format) => {
+                let access = if matches!(self, Binding::StorageTexture(_)) {
+                    wgpu::StorageTextureAccess::ReadOnly
+                } else {
+                    wgpu::StorageTextureAccess::WriteOnly
+                };
                 return wgpu::BindingType::StorageTexture {
-                    access: wgpu::StorageTextureAccess::ReadOnly,
+                    access,
                     format,
                     view_dimension: wgpu::TextureViewDimension::D2,
-                }
+                };
             }
         };
         wgpu::BindingType::Buffer {
@@ -72,8 +80,18 @@ impl Binding {
         match self {
             Binding::Uniform => wgpu::BufferUsages::UNIFORM,
             Binding::ReadOnlyStorage | Binding::Storage => wgpu::BufferUsages::STORAGE,
-            Binding::StorageTexture(_) => wgpu::BufferUsages::empty(),
+            Binding::StorageTexture(_) | Binding::WriteStorageTexture(_) => {
+                wgpu::BufferUsages::empty()
+            }
         }
+    }
+
+    /// Whether the binding takes a texture view.
+    fn is_texture(self) -> bool {
+        matches!(
+            self,
+            Binding::StorageTexture(_) | Binding::WriteStorageTexture(_)
+        )
     }
 }
 
@@ -161,7 +179,8 @@ impl TexelTable {
                 format,
                 usage: wgpu::TextureUsages::TEXTURE_BINDING
                     | wgpu::TextureUsages::STORAGE_BINDING
-                    | wgpu::TextureUsages::COPY_DST,
+                    | wgpu::TextureUsages::COPY_DST
+                    | wgpu::TextureUsages::COPY_SRC,
                 view_formats: &[],
             })
         });
@@ -178,23 +197,6 @@ impl TexelTable {
             texel_bytes,
             rows: rows as u32,
         })
-    }
-
-    /// A zeroed table of at least `texels` texels of `format`, and a zeroed storage buffer laid
-    /// out as it (see [`output_buffer`]) for a kernel to write and [`TexelTable::copy_from`]
-    /// to copy.
-    ///
-    /// # Errors
-    /// As [`TexelTable::new`].
-    pub fn with_buffer(
-        ctx: &GpuContext,
-        label: &str,
-        format: wgpu::TextureFormat,
-        texels: u64,
-    ) -> Result<(TexelTable, wgpu::Buffer), GpuError> {
-        let table = TexelTable::new(ctx, label, format, texels)?;
-        let buffer = output_buffer(ctx, label, table.buffer_bytes());
-        Ok((table, buffer))
     }
 
     /// A table of `format` holding `data` (its texels, in order; the rest zero), uploaded
@@ -221,6 +223,64 @@ impl TexelTable {
         let buffer = storage_buffer(ctx, label, &padded);
         table.copy_from(ctx, &buffer, 0, texels)?;
         Ok(table)
+    }
+
+    /// The first `texels` texels of the table, as items of `T` (`texels` times the texel's
+    /// bytes must be whole items): copies the rows that hold them to a buffer and reads it back
+    /// (waiting for the work submitted before).
+    ///
+    /// # Errors
+    /// [`GpuError::Dispatch`] when the texels lie beyond the table or wgpu rejects the copy;
+    /// as [`read_buffer`].
+    pub fn read<T: Pod>(&self, ctx: &GpuContext, texels: u64) -> Result<Vec<T>, GpuError> {
+        let fail = |message: String| GpuError::Dispatch {
+            label: "texel table read".to_string(),
+            message,
+        };
+        let rows = texel_rows(texels);
+        let bytes = texels * u64::from(self.texel_bytes);
+        let item = std::mem::size_of::<T>() as u64;
+        if rows > u64::from(self.rows) || !bytes.is_multiple_of(item) {
+            return Err(fail(format!(
+                "{texels} texels of {} bytes: beyond the table ({} rows) or not whole items of {item} bytes",
+                self.texel_bytes, self.rows
+            )));
+        }
+        let row_bytes = u64::from(TEXEL_ROW) * u64::from(self.texel_bytes);
+        let buffer = output_buffer(ctx, "texel table read", rows * row_bytes);
+        let ((), error) = capture_errors(&ctx.device, || {
+            let mut encoder = ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("texel table read"),
+                });
+            encoder.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &self.texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &buffer,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(row_bytes as u32),
+                        rows_per_image: None,
+                    },
+                },
+                wgpu::Extent3d {
+                    width: TEXEL_ROW,
+                    height: rows as u32,
+                    depth_or_array_layers: 1,
+                },
+            );
+            ctx.queue.submit([encoder.finish()]);
+        });
+        if let Some(error) = error {
+            return Err(fail(error.to_string()));
+        }
+        read_buffer(ctx, &buffer, (bytes / item) as usize)
     }
 
     /// Texels the table holds (whole rows).
@@ -431,6 +491,20 @@ impl ComputeKernel {
             .iter()
             .map(|s| s.iter().map(|&b| Bound::Buffer(b)).collect())
             .collect();
+        self.dispatch_sequence_bound(ctx, &sets, workgroups)
+    }
+
+    /// [`ComputeKernel::dispatch_sequence`] with buffers and texture views, as the bindings
+    /// say.
+    ///
+    /// # Errors
+    /// As [`ComputeKernel::dispatch_repeated_bound`], for any of the sets.
+    pub fn dispatch_sequence_bound(
+        &self,
+        ctx: &GpuContext,
+        sets: &[Vec<Bound>],
+        workgroups: [u32; 3],
+    ) -> Result<(), GpuError> {
         let sets: Vec<&[Bound]> = sets.iter().map(Vec::as_slice).collect();
         self.submit(ctx, &sets, workgroups, 1)
     }
@@ -509,8 +583,8 @@ impl ComputeKernel {
             }
             for (i, (bound, binding)) in buffers.iter().zip(&self.bindings).enumerate() {
                 match (bound, binding) {
-                    (Bound::Texture(_), Binding::StorageTexture(_)) => {}
-                    (Bound::Buffer(buffer), b) if !matches!(b, Binding::StorageTexture(_)) => {
+                    (Bound::Texture(_), b) if b.is_texture() => {}
+                    (Bound::Buffer(buffer), b) if !b.is_texture() => {
                         if !buffer.usage().contains(binding.usage()) {
                             return Err(fail(format!(
                                 "binding {i} is {binding:?} but its buffer has usage {:?}",
