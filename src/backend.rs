@@ -51,6 +51,13 @@ const SWEEP_WORKGROUP: u32 = 8;
 /// Most designs in the device pool, whatever the binding limit allows (keeps memory bounded).
 const MAX_BATCH: usize = 4096;
 
+/// Bytes of candidate tables the device pool holds on a software adapter: 16 designs on UDDS
+/// on the default grid (~9 MB each). On lavapipe, pools of 32, 61 and 122 designs made
+/// `hevx bench` (256 designs, UDDS) 5-10 % slower — fewer rounds, but tables slower to write
+/// into the larger texture — and 15 designs (what the storage-binding limit gave when the table
+/// was a storage buffer) ran as 16.
+const SOFTWARE_POOL_TABLE_BYTES: u64 = 144 << 20;
+
 fn gpu_err(e: GpuError) -> HevxError {
     HevxError::Invalid(format!("GPU: {e}"))
 }
@@ -286,13 +293,17 @@ impl GpuSweep {
         Ok(out)
     }
 
-    /// Designs in the device pool for a cycle of `n_steps` steps (the storage-binding limit).
+    /// Designs in the device pool for a cycle of `n_steps` steps: as many candidate tables as
+    /// the largest texture holds (on a software adapter, [`SOFTWARE_POOL_TABLE_BYTES`] of
+    /// them), and step-info rows as the storage-binding limit allows.
     pub fn batch_size(&self, n_steps: usize, n_slots: u32) -> usize {
-        let per_design = design_table_entries(n_steps, n_slots) * 8;
-        let by_limit = max_items_per_binding(&self.ctx, per_design) as usize;
-        by_limit
-            .min(self.designs_per_texel_table(n_steps, n_slots))
-            .clamp(1, self.max_batch)
+        let by_limit = max_items_per_binding(&self.ctx, n_steps as u64 * 16) as usize;
+        let mut pool = by_limit.min(self.designs_per_texel_table(n_steps, n_slots));
+        if self.ctx.info.device_type == wgpu::DeviceType::Cpu {
+            let table_bytes = design_table_entries(n_steps, n_slots) * 8;
+            pool = pool.min((SOFTWARE_POOL_TABLE_BYTES / table_bytes.max(1)) as usize);
+        }
+        pool.clamp(1, self.max_batch)
     }
 
     /// Designs whose candidate tables one texel table holds (the march reads them as one).
