@@ -248,12 +248,7 @@ impl TexelTable {
         }
         let row_bytes = u64::from(TEXEL_ROW) * u64::from(self.texel_bytes);
         let buffer = output_buffer(ctx, "texel table read", rows * row_bytes);
-        let ((), error) = capture_errors(&ctx.device, || {
-            let mut encoder = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("texel table read"),
-                });
+        let error = submit_encoded(ctx, "texel table read", |encoder| {
             encoder.copy_texture_to_buffer(
                 wgpu::TexelCopyTextureInfo {
                     texture: &self.texture,
@@ -275,7 +270,6 @@ impl TexelTable {
                     depth_or_array_layers: 1,
                 },
             );
-            ctx.queue.submit([encoder.finish()]);
         });
         if let Some(error) = error {
             return Err(fail(error.to_string()));
@@ -325,12 +319,7 @@ impl TexelTable {
                 buffer.size()
             )));
         }
-        let ((), error) = capture_errors(&ctx.device, || {
-            let mut encoder = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("texel table copy"),
-                });
+        let error = submit_encoded(ctx, "texel table copy", |encoder| {
             encoder.copy_buffer_to_texture(
                 wgpu::TexelCopyBufferInfo {
                     buffer,
@@ -356,13 +345,29 @@ impl TexelTable {
                     depth_or_array_layers: 1,
                 },
             );
-            ctx.queue.submit([encoder.finish()]);
         });
         match error {
             Some(error) => Err(fail(error.to_string())),
             None => Ok(()),
         }
     }
+}
+
+/// Encodes what `encode` records into one command buffer labelled `label` and submits it;
+/// returns the validation error wgpu raised, if any.
+fn submit_encoded(
+    ctx: &GpuContext,
+    label: &str,
+    encode: impl FnOnce(&mut wgpu::CommandEncoder),
+) -> Option<wgpu::Error> {
+    let ((), error) = capture_errors(&ctx.device, || {
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
+        encode(&mut encoder);
+        ctx.queue.submit([encoder.finish()]);
+    });
+    error
 }
 
 /// A compiled compute pipeline with its bind group layout (group 0, bindings `0..n`).
