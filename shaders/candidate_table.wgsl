@@ -66,11 +66,14 @@ const MAX_RUNS: u32 = 16u;
 // src/cpu/candidate_table.rs.
 const MAX_MERGE_LOOPS: u32 = 40000u;
 // Most packed candidates of a step kept in the invocation's memory, `cand`, for the merge to
-// read back (twice the 544 slots of the default grid); with more no front is built. llvmpipe
-// gathers a private array's entries across its SIMD vector faster than it loads a storage
-// buffer's, lane by lane: tables 12 % faster than with the merge reading `table`. Mirrors
-// CAND_MAX in src/cpu/candidate_table.rs.
-const CAND_MAX: u32 = 1088u;
+// read back (the 544 slots of the default grid and a little more); with more no front is
+// built. llvmpipe gathers a private array's entries across its SIMD vector faster than it
+// loads a storage buffer's, lane by lane: tables 12 % faster than with the merge reading the
+// table, and 23 % faster than reading a storage-buffer copy once the table became a
+// write-only texture. But its compile time grows as the square of the array: ~7 s for the
+// kernel without it, 11 s with 256 entries, 33 s with 576, 104 s with 1088 (once per machine:
+// Mesa's shader cache keeps it). Mirrors CAND_MAX in src/cpu/candidate_table.rs.
+const CAND_MAX: u32 = 576u;
 
 // Most candidates of a step's hull. Mirrors HULL_MAX in src/layout.rs.
 const HULL_MAX: u32 = 64u;

@@ -29,9 +29,10 @@ pub const MAX_RUNS: usize = 16;
 /// mirrors `MAX_MERGE_LOOPS` in `shaders/candidate_table.wgsl`).
 pub const MAX_MERGE_LOOPS: usize = 40_000;
 /// Most packed candidates of a step the kernel keeps in its invocation's memory for the merge
-/// (twice the 544 slots of the default grid); with more no front is built. Mirrors `CAND_MAX`
-/// in `shaders/candidate_table.wgsl`.
-pub const CAND_MAX: usize = 1088;
+/// (the 544 slots of the default grid and a little more; the kernel's compile time on
+/// llvmpipe grows as its square); with more no front is built. Mirrors `CAND_MAX` in
+/// `shaders/candidate_table.wgsl`.
+pub const CAND_MAX: usize = 576;
 
 /// The feasible outcome of every candidate of one step with its slot, in the kernel's loop
 /// order: ratio by ratio, the engine torques from the highest down with the engine-alone torque

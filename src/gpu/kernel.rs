@@ -152,7 +152,14 @@ impl TexelTable {
         format: wgpu::TextureFormat,
         texels: u64,
     ) -> Result<TexelTable, GpuError> {
-        let rows = texel_rows(texels);
+        // llvmpipe compiles a kernel anew for an image whose height is a power of two (its
+        // image state flags it): tables kept off the powers of two share one compile whatever
+        // the pool's size, where a one-design warm-up (1 or 2 rows of march info) cost each
+        // kernel a second compile (~6 s each without Mesa's shader cache).
+        let mut rows = texel_rows(texels);
+        while rows.is_power_of_two() {
+            rows += 1;
+        }
         let max = u64::from(ctx.limits.max_texture_dimension_2d);
         if rows > max {
             return Err(GpuError::Dispatch {
