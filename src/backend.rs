@@ -75,8 +75,8 @@ pub struct GpuSweep {
 }
 
 /// The buffers and textures of the device pool ([`GpuSweep::evaluate`]): the designs, the
-/// candidate tables (written to a buffer, copied into a texel table), the step info read back
-/// and the march info. Kept from one cycle to the next — a sweep evaluates chunk after chunk,
+/// candidate tables and the march info (texel tables the table kernel writes and the march
+/// reads) and the step info read back. Kept from one cycle to the next — a sweep evaluates chunk after chunk,
 /// each cycle in turn — and made anew only when a cycle needs more room: allocating them
 /// afresh cost ~0.25 s a cycle on lavapipe, mostly the first touch of two 128 MiB
 /// allocations' pages, against ~2 s for a chunk of 64 designs on UDDS. Whatever an earlier
@@ -337,22 +337,22 @@ impl GpuSweep {
         let gsteps: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
         let n_slots = candidate_slots(opt.ratios, opt.torques);
         let per_design = design_table_entries(n_steps, n_slots) * 8;
-        if max_items_per_binding(ctx, per_design) == 0
+        if max_items_per_binding(ctx, n_steps as u64 * 16) == 0
             || self.designs_per_texel_table(n_steps, n_slots) == 0
         {
             return Err(HevxError::Invalid(format!(
-                "cycle `{}`: one design's candidate table ({} steps, {:.0} MiB) exceeds the adapter's storage-binding limit ({} MiB) or its largest texture ({} rows of {TEXEL_ROW} texels); use --backend cpu or a shorter cycle",
+                "cycle `{}`: one design's candidate table ({} steps, {:.0} MiB) exceeds the adapter's largest texture ({} rows of {TEXEL_ROW} texels) or its step info the storage-binding limit ({} MiB); use --backend cpu or a shorter cycle",
                 c.name,
                 n_steps,
                 per_design as f64 / 1048576.0,
-                ctx.limits.max_storage_buffer_binding_size.min(ctx.limits.max_buffer_size) / 1048576,
-                ctx.limits.max_texture_dimension_2d
+                ctx.limits.max_texture_dimension_2d,
+                ctx.limits.max_storage_buffer_binding_size.min(ctx.limits.max_buffer_size) / 1048576
             )));
         }
         let pool = self.batch_size(n_steps, n_slots).min(designs.len());
         let steps_buf = storage_buffer(ctx, "steps", &gsteps);
-        // The tables are written to buffers and copied into texel tables for the march: the
-        // designs' regions, then their hull areas (`SweepParamsGpu::hull_base`).
+        // The table kernel writes the texel tables the march reads: the designs' regions, then
+        // their hull areas (`SweepParamsGpu::hull_base`).
         let design_entries = n_steps as u64 * u64::from(step_entries(n_slots));
         let design_hull_entries = n_steps as u64 * u64::from(HULL_SLOT);
         let hull_base = pool as u64 * design_entries;
