@@ -24,8 +24,9 @@
 // within that band. Typically ~70 and ~20 of ~370 candidates. The packed candidates that burn
 // fuel fall into runs of rising power (one a ratio), noted as they are packed; those that burn
 // none (engine off) open none, and the least of them (by power, then fuel) is noted alone: the
-// staircase ends at it. The front comes out of merging the runs and it. A staircase of length 0 (more than front_capacity, more runs or merge
-// work than one invocation may loop) means "search every admissible candidate".
+// staircase ends at it. The front comes out of merging the runs and it. A staircase of length
+// 0 (more than front_capacity, more runs, candidates or merge work than one invocation may
+// loop) means "search every admissible candidate".
 //
 // Right after the staircase, its hull (and again in the table's hull area, params.hull_base):
 // the staircase candidates that lie on, or less than HULL_KEEP_KG_S above, its lower convex
@@ -82,10 +83,11 @@ const HULL_MAX: u32 = 64u;
 // places of for the front's last pass; with more it scans every packed candidate.
 const TAIL_MAX: u32 = 32u;
 
-// What packing the candidates of a step notes for building its front, so that it need not read
-// them back to find them: where each run of rising power starts and its first candidate, and
-// where the candidates of less fuel than FRONT_TIE_BAND_KG_S are (llvmpipe reads a storage
-// buffer lane by lane, so reads are what a front costs).
+// What packing the candidates of a step notes for building its front, so that it need not scan
+// them to find them: where each run of rising power starts and its first candidate, and where
+// the candidates of less fuel than FRONT_TIE_BAND_KG_S are (scanning the packed candidates
+// for those instead made the tables ~30 % slower when the merge read them from a storage
+// buffer; not measured since against `cand`).
 var<private> run_at: array<u32, MAX_RUNS>;
 var<private> run_first: array<vec2<f32>, MAX_RUNS>;
 var<private> tail_at: array<u32, TAIL_MAX>;

@@ -56,17 +56,11 @@ impl Binding {
             Binding::Uniform => wgpu::BufferBindingType::Uniform,
             Binding::ReadOnlyStorage => wgpu::BufferBindingType::Storage { read_only: true },
             Binding::Storage => wgpu::BufferBindingType::Storage { read_only: false },
-            Binding::StorageTexture(format) | Binding::WriteStorageTexture(format) => {
-                let access = if matches!(self, Binding::StorageTexture(_)) {
-                    wgpu::StorageTextureAccess::ReadOnly
-                } else {
-                    wgpu::StorageTextureAccess::WriteOnly
-                };
-                return wgpu::BindingType::StorageTexture {
-                    access,
-                    format,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                };
+            Binding::StorageTexture(format) => {
+                return storage_texture(wgpu::StorageTextureAccess::ReadOnly, format)
+            }
+            Binding::WriteStorageTexture(format) => {
+                return storage_texture(wgpu::StorageTextureAccess::WriteOnly, format)
             }
         };
         wgpu::BindingType::Buffer {
@@ -95,6 +89,18 @@ impl Binding {
     }
 }
 
+/// The layout type of a 2-D storage texture binding.
+fn storage_texture(
+    access: wgpu::StorageTextureAccess,
+    format: wgpu::TextureFormat,
+) -> wgpu::BindingType {
+    wgpu::BindingType::StorageTexture {
+        access,
+        format,
+        view_dimension: wgpu::TextureViewDimension::D2,
+    }
+}
+
 /// What one binding of a dispatch is given: a whole buffer or a texture view.
 #[derive(Debug, Clone, Copy)]
 pub enum Bound<'a> {
@@ -120,8 +126,9 @@ impl<'a> From<&'a TexelTable> for Bound<'a> {
 pub const TEXEL_ROW: u32 = 8192;
 
 /// A table of texels laid out as a storage buffer of the same texels is: texel `e` at
-/// (e mod [`TEXEL_ROW`], e / [`TEXEL_ROW`]) of a 2-D texture, filled from such a buffer with
-/// [`TexelTable::copy_from`], and bound as a read-only storage texture
+/// (e mod [`TEXEL_ROW`], e / [`TEXEL_ROW`]) of a 2-D texture, written by a kernel as a
+/// write-only storage texture ([`Binding::WriteStorageTexture`]) or filled from such a buffer
+/// with [`TexelTable::copy_from`], and read as a read-only storage texture
 /// ([`Binding::StorageTexture`]). A software adapter (llvmpipe) loads texels of differing
 /// addresses across a SIMD vector much faster than it loads them from a storage buffer, which
 /// it does lane by lane through memory, and faster than from a sampled texture, whose
@@ -184,8 +191,7 @@ impl TexelTable {
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
                 format,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING
-                    | wgpu::TextureUsages::STORAGE_BINDING
+                usage: wgpu::TextureUsages::STORAGE_BINDING
                     | wgpu::TextureUsages::COPY_DST
                     | wgpu::TextureUsages::COPY_SRC,
                 view_formats: &[],
