@@ -11,7 +11,8 @@
 //!    stalling on a steppy f) and whenever the secant leaves it;
 //! 4. when the bracket has shrunk to a jump of f across the band (candidates of several steps
 //!    tied, as on a singular arc; [`JUMP_WIDTH`]) — λ0 held, bisection on the SOC that ties
-//!    break toward, the band of ε-minimisers of H widened tenfold up to 1e-6 kg/s if needed.
+//!    break toward, the band of ε-minimisers of H from [`TIE_FIRST_BAND_KG_S`] (1e-7 kg/s)
+//!    widened tenfold up to 1e-6 kg/s if needed.
 //!    Each band probes the tie SOC at the target, then at its extreme on the side that moves f
 //!    toward the root, and is given up for the next at once if even that leaves f on the same
 //!    side; otherwise it bisects between the two.
@@ -89,6 +90,12 @@ pub struct Shooter {
 
 /// Widest band of ε-minimisers the tie phase tries, kg/s.
 pub const MAX_TIE_BAND_KG_S: f64 = 1e-6;
+/// Narrowest band the tie phase tries (or the probes' own band, if wider), kg/s. Narrower
+/// bands almost never share out a jump of f: starting the tie phase at 1e-9 (the default
+/// plain band), bands 1e-9 and 1e-8 made no design of 448 (`examples/shoot_trace`: 96 on UDDS
+/// with seeds 1–3, 96 on HWFET with seed 4, 64 on US06 with seed 5) meet the tolerance that
+/// would not have met it from 1e-7, and took 9.5–19 % of all probes. Within 1e-7 kg/s of the least H, ties move fuel by at most 0.14 g on UDDS.
+pub const TIE_FIRST_BAND_KG_S: f64 = 1e-7;
 /// Tie-SOC bisections per band: the tie SOC to 2⁻¹² of its half range (1.2e-4), finer than
 /// the charge-sustaining tolerance; on the bench workload a band that helps at all meets the
 /// tolerance within 10.
@@ -191,8 +198,10 @@ impl Shooter {
                     } else {
                         (hi, raw.1)
                     };
-                    let band = self.tie_band.max(1e-12);
-                    self.phase = self.tie_band_start(lambda_star, band, lo, hi, Some(f_star));
+                    // f at the target is known where the first band is the plain one.
+                    let band = self.tie_band.max(TIE_FIRST_BAND_KG_S);
+                    let known = (band == self.tie_band).then_some(f_star);
+                    self.phase = self.tie_band_start(lambda_star, band, lo, hi, known);
                     return self.next_probe();
                 }
                 let n = n + 1;
@@ -554,7 +563,12 @@ mod tests {
     /// Runs a shooting from guess −1 toward SOC 0.7 (tolerance 1e-3) on `f`; returns the shot
     /// and every probe.
     fn shoot(f: impl Fn(&Probe) -> f64) -> (Shot, Vec<Probe>) {
-        let mut sh = Shooter::new(-1.0, 0.7, 1e-3, 150, 1e-9);
+        shoot_in_band(f, 1e-9)
+    }
+
+    /// [`shoot`] with the probes' tie band `tie_band` kg/s.
+    fn shoot_in_band(f: impl Fn(&Probe) -> f64, tie_band: f64) -> (Shot, Vec<Probe>) {
+        let mut sh = Shooter::new(-1.0, 0.7, 1e-3, 150, tie_band);
         let mut probes = Vec::new();
         while let Some(p) = sh.next_probe() {
             probes.push(p);
@@ -588,30 +602,36 @@ mod tests {
     }
 
     /// A jump of f across the band at λ0 = −0.9 that only the widest band's ties can share
-    /// out: each band that cannot help costs what shows it — one probe in the plain band
-    /// (ties broken all the way, f at the target known from the bracket), two in the others
-    /// (at the target, then all the way) — before the widest one meets the tolerance.
+    /// out: the tie phase starts at TIE_FIRST_BAND_KG_S (the plain band 1e-9 and 1e-8 are not
+    /// tried), and each band that cannot help costs what shows it — two probes (at the target,
+    /// then ties broken all the way), or one where the probes' own band is the first (f at the
+    /// target known from the bracket) — before the widest one meets the tolerance.
     #[test]
     fn a_band_that_cannot_help_is_left_after_showing_it() {
-        let (shot, probes) = shoot(|p: &Probe| {
+        let f = |p: &Probe| {
             let base = if p.lambda0 < -0.9 { 0.01 } else { -0.01 };
             let share = if p.tie.band_kg_s > 5e-7 { 0.2 } else { 0.0 };
             0.7 + base + share * (p.tie.soc - 0.7)
-        });
-        assert!(shot.converged, "{shot:?}");
-        assert_eq!(shot.tie.band_kg_s, 1e-6, "{shot:?}");
-        let in_band = |b: f64| probes.iter().filter(|p| p.tie.band_kg_s == b).count();
-        let tied = |b: f64| {
-            probes
-                .iter()
-                .filter(|p| p.tie.band_kg_s == b && p.tie.soc != 0.7)
-                .count()
         };
-        // The plain band: its probes before the tie phase, then one with ties all the way.
-        assert_eq!(tied(1e-9), 1, "{probes:?}");
-        assert_eq!(in_band(1e-8), 2, "{probes:?}");
-        assert_eq!(in_band(1e-7), 2, "{probes:?}");
-        // f at tie SOC t: ±0.01 + 0.2 (t − 0.7) meets 1e-3 for |t − 0.7 ∓ 0.05| ≤ 0.005.
-        assert!((shot.tie.soc - 0.7).abs() > 0.044 && (shot.tie.soc - 0.7).abs() < 0.056);
+        for (plain, tried_first) in [(1e-9, 2), (1e-7, 1)] {
+            let (shot, probes) = shoot_in_band(f, plain);
+            assert!(shot.converged, "{shot:?}");
+            assert_eq!(shot.tie.band_kg_s, 1e-6, "{shot:?}");
+            let in_band = |b: f64| probes.iter().filter(|p| p.tie.band_kg_s == b).count();
+            let tied = |b: f64| {
+                probes
+                    .iter()
+                    .filter(|p| p.tie.band_kg_s == b && p.tie.soc != 0.7)
+                    .count()
+            };
+            // No tie SOC other than the target in the plain band below the first; in the
+            // first band, what shows it cannot help.
+            assert_eq!(tied(plain), if plain < 1e-7 { 0 } else { 1 }, "{probes:?}");
+            assert_eq!(in_band(1e-8), 0, "{probes:?}");
+            let first = if plain < 1e-7 { in_band(1e-7) } else { tied(1e-7) };
+            assert_eq!(first, tried_first, "{probes:?}");
+            // f at tie SOC t: ±0.01 + 0.2 (t − 0.7) meets 1e-3 for |t − 0.7 ∓ 0.05| ≤ 0.005.
+            assert!((shot.tie.soc - 0.7).abs() > 0.044 && (shot.tie.soc - 0.7).abs() < 0.056);
+        }
     }
 }
