@@ -98,7 +98,7 @@ var<private> hull: array<vec3<f32>, HULL_MAX>;
 // The front as the merge finds it, laid out as its room in the table (the staircase from 0 up,
 // those within the band from the end down), written to the table once the merge is done: in
 // the merge a write would run, masked, at every power for every invocation of the SIMD vector.
-var<private> room: array<vec2<f32>, FRONT_CAPACITY>;
+var<private> room: array<vec2<f32>, FRONT_CAPACITY + 1u>;
 
 // Where the candidates of one step go and what has been written so far: with packing, the
 // runs (n_runs, up to MAX_RUNS of them noted) and the candidates of less fuel than the band
@@ -161,6 +161,14 @@ fn candidate_table_put(tally: Tally, slot: u32, c: StepCost) -> Tally {
     return t;
 }
 
+// The outcome of the engine torque of turn `jj` at the crankshaft request `cr` (from the
+// highest, `tmax`, down).
+fn candidate_table_torque(d: DesignGpu, dm: Demand, cr: CrankRequest, tmax: f32, last: f32, jj: u32) -> StepCost {
+    let j = params.n_torques - 1u - min(jj, params.n_torques - 1u);
+    let p_max = d.bat_power_max_w;
+    return vehicle_step_at(d, dm, cr, 1.0, Decision(cr.ratio, true, tmax * f32(j) / last, true, true), -p_max, p_max);
+}
+
 // Every candidate of the step at `base`; returns the tally (least unmet torque, written).
 fn candidate_table_fill(base: u32, d: DesignGpu, dm: Demand, key_off: bool, limit: f32) -> Tally {
     let pack = params.build_front != 0u;
@@ -203,11 +211,14 @@ fn candidate_table_fill(base: u32, d: DesignGpu, dm: Demand, key_off: bool, limi
             // engine-alone torque, its masked body ran at every torque on llvmpipe (tables
             // 9-16 % slower). The twin writes the same candidates in the same order.
             var jj = 0u;
+            var c = candidate_table_torque(d, dm, cr, tmax, last, 0u);
             for (var turn = 0u; turn <= params.n_torques; turn++) {
                 let more = jj < params.n_torques;
                 let j = params.n_torques - 1u - min(jj, params.n_torques - 1u);
-                let on = Decision(r, true, tmax * f32(j) / last, true, true);
-                let c = vehicle_step_at(d, dm, cr, 1.0, on, -p_max, p_max);
+                // The next torque's outcome ahead of this turn's write, so that the two
+                // overlap (the model's chain of divisions and roots stalls the core otherwise;
+                // tables ~2 % faster).
+                let c_next = candidate_table_torque(d, dm, cr, tmax, last, jj + 1u);
                 let alone_now = pending && (!more || (c.feasible && c.torque_unmet <= t.limit && c.power_battery > c_alone.power_battery));
                 var slot = at + j;
                 var put = c;
@@ -220,6 +231,9 @@ fn candidate_table_fill(base: u32, d: DesignGpu, dm: Demand, key_off: bool, limi
                 }
                 if alone_now || more {
                     t = candidate_table_put(t, slot, put);
+                }
+                if !alone_now {
+                    c = c_next;
                 }
             }
         }
@@ -258,10 +272,17 @@ struct Front {
     // The staircase's least power and its last (most power) candidate.
     lo_power: f32,
     hi: vec2<f32>,
+    // The hull's top two entries (hull[n_hull - 1] and hull[n_hull - 2], where there are).
+    top: vec3<f32>,
+    below: vec3<f32>,
+    // Where candidate_front_put would have the candidate written in `room`.
+    slot: u32,
 }
 
 // Pushes staircase candidate `g` (fuel, power) onto the hull, first dropping the candidates
-// that lie more than HULL_KEEP_KG_S above the chord from the one below them to it.
+// that lie more than HULL_KEEP_KG_S above the chord from the one below them to it. The top two
+// of the stack are also kept in the front (`top`, `below`), so that only a drop reads the
+// stack (indexed differently in each invocation, a load lane by lane; tables ~3 % faster).
 fn candidate_hull_push(fr: Front, g: vec2<f32>) -> Front {
     var o = fr;
     let x = 1.0 - 4.0 * o.kappa * g.y;
@@ -276,48 +297,48 @@ fn candidate_hull_push(fr: Front, g: vec2<f32>) -> Front {
         if o.n_hull < 2u {
             break;
         }
-        let a = hull[o.n_hull - 2u];
-        let b = hull[o.n_hull - 1u];
+        let a = o.below;
+        let b = o.top;
         let chord = a.y + (q.y - a.y) * ((b.x - a.x) / (q.x - a.x));
         if !(b.y - chord > HULL_KEEP_KG_S) {
             break;
         }
         o.n_hull -= 1u;
+        o.top = a;
+        if o.n_hull >= 2u {
+            o.below = hull[o.n_hull - 2u];
+        }
     }
     if o.n_hull == HULL_MAX {
         o.hull_ok = false;
         return o;
     }
     hull[o.n_hull] = q;
+    o.below = o.top;
+    o.top = q;
     o.n_hull += 1u;
     return o;
 }
 
 // Adds the least-fuel candidate `g` of one power to the front, judged against `f_min`, the
-// least fuel of all candidates of less power.
-fn candidate_front_put(fr: Front, g: vec2<f32>, f_min: f32) -> Front {
+// least fuel of all candidates of less power, where `want`; returns the front and the entry of
+// `room` to write `g` to (FRONT_CAPACITY, a spare one, where it is not put). The caller writes
+// it whether or not it is put, with no branch around the write: llvmpipe runs a store under a
+// branch that differs between invocations lane by lane, each lane behind a branch of its own
+// (tables ~2 % faster without).
+fn candidate_front_put(fr: Front, g: vec2<f32>, f_min: f32, want: bool) -> Front {
     var o = fr;
     let near = g.x >= f_min;
-    if near && g.x >= f_min + FRONT_TIE_BAND_KG_S {
-        return o;
-    }
-    if o.strict + o.near == params.front_capacity {
-        o.ok = false;
-        return o;
-    }
-    // One write to the room (a second would run, masked, at every power).
-    var at = o.strict;
-    if near {
-        o.near += 1u;
-        at = params.front_capacity - o.near;
-    } else {
-        if o.strict == 0u {
-            o.lo_power = g.y;
-        }
-        o.hi = g;
-        o.strict += 1u;
-    }
-    room[at] = g;
+    let keep = want && !(near && g.x >= f_min + FRONT_TIE_BAND_KG_S);
+    let full = o.strict + o.near == params.front_capacity;
+    o.ok = o.ok && !(keep && full);
+    let put = keep && !full;
+    o.near += select(0u, 1u, put && near);
+    let strict = put && !near;
+    o.lo_power = select(o.lo_power, g.y, strict && o.strict == 0u);
+    o.hi = select(o.hi, g, strict);
+    o.slot = select(FRONT_CAPACITY, select(o.strict, params.front_capacity - o.near, near), put);
+    o.strict += select(0u, 1u, strict);
     return o;
 }
 
@@ -352,7 +373,7 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
     // has less fuel than all of less power, within the band when less than that plus
     // FRONT_TIE_BAND_KG_S. Once the staircase reaches no fuel only candidates of more power
     // and less fuel than the band can follow: one pass adds them.
-    var fr = Front(base + params.n_slots, 0u, 0u, true, kappa, 0u, true, 0.0, vec2<f32>(0.0));
+    var fr = Front(base + params.n_slots, 0u, 0u, true, kappa, 0u, true, 0.0, vec2<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), 0u);
     var f_min = INF;
     var g = vec2<f32>(INF, INF);
     var tail = false;
@@ -368,13 +389,17 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
                 }
             }
         }
-        if g.x < INF && (o == m || key.y != g.y) {
-            fr = candidate_front_put(fr, g, f_min);
+        let flush = g.x < INF && (o == m || key.y != g.y);
+        fr = candidate_front_put(fr, g, f_min, flush);
+        room[fr.slot] = g;
+        if flush {
             f_min = min(f_min, g.x);
-            if f_min <= 0.0 {
-                tail = true;
-                break;
-            }
+        }
+        if f_min <= 0.0 {
+            tail = true;
+            break;
+        }
+        if flush {
             g = vec2<f32>(INF, INF);
         }
         if o == m {
@@ -404,16 +429,14 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
         if t.n_tail <= TAIL_MAX {
             for (var i = 0u; i < t.n_tail; i++) {
                 let e = cand[tail_at[i]];
-                if e.y > g.y {
-                    fr = candidate_front_put(fr, e, 0.0);
-                }
+                fr = candidate_front_put(fr, e, 0.0, e.y > g.y);
+                room[fr.slot] = e;
             }
         } else {
             for (var s = 0u; s < m; s++) {
                 let e = cand[s];
-                if e.x < FRONT_TIE_BAND_KG_S && e.y > g.y {
-                    fr = candidate_front_put(fr, e, 0.0);
-                }
+                fr = candidate_front_put(fr, e, 0.0, e.x < FRONT_TIE_BAND_KG_S && e.y > g.y);
+                room[fr.slot] = e;
             }
         }
     }
