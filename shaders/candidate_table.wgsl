@@ -1,4 +1,5 @@
-// candidate_table: one invocation per (design, step) of a dispatch. Evaluates every candidate
+// candidate_table: one invocation per (design, distinct step) of a dispatch (the first
+// params.table_steps steps given; see StepGpu::table_order in src/layout.rs). Evaluates every candidate
 // of the step (src/control/candidates.rs; CPU twin src/cpu/candidate_table.rs) and writes
 // (fuel rate kg/s, battery power W) per admissible candidate into the step's region of
 // n_slots + front_capacity entries, and (the wheel torque no candidate can deliver N·m, the
@@ -6,7 +7,9 @@
 // step_info (.w: within the band + STEP_INFO_HULL_UNIT · the hull's candidates); and what
 // pmp_sweep needs of the step before its search, MARCH_INFO_WORDS words to march_info, so
 // that a probe's lanes read it with a load each (dt s, admissible candidates, staircase,
-// step_info.w, the staircase's least power W, its most power's fuel kg/s and power W, 0).
+// step_info.w, the staircase's least power W, its most power's fuel kg/s and power W, the
+// row); and the same step info and march info for each of the step's repeats, whose row is
+// this step's: a repeat is not tabulated again.
 //
 // Without params.build_front every candidate keeps its slot — n_ratios engine-off candidates,
 // then per ratio n_torques engine torques over [0, T_max] and the engine-alone torque — and a
@@ -466,13 +469,13 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let idx = gid.x + gid.y * params.row_stride;
-    if idx >= params.n_designs * params.n_steps {
+    if idx >= params.n_designs * params.table_steps {
         return;
     }
-    let di = params.design_begin + idx / params.n_steps;
-    let k = idx % params.n_steps;
+    let di = params.design_begin + idx / params.table_steps;
+    let s = steps[idx % params.table_steps];
+    let k = s.row;
     let d = designs[di];
-    let s = steps[k];
     let dm = vehicle_demand(d, s);
     let key_off = s.key_off != 0u;
     let row = di * params.n_steps + k;
@@ -504,7 +507,17 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     let info = vec3<f32>(f32(t.count), f32(front.n.x), f32(front.n.y + STEP_INFO_HULL_UNIT * front.n.z));
-    step_info[row] = vec4<f32>(unmet, info);
-    textureStore(march_info, texel_coords(2u * row), vec4<f32>(s.dt_s, info));
-    textureStore(march_info, texel_coords(2u * row + 1u), vec4<f32>(front.lo_power, front.hi, 0.0));
+    // The step's and its repeats' infos, which point the march to this step's row.
+    let si = vec4<f32>(unmet, info);
+    let m0 = vec4<f32>(s.dt_s, info);
+    let m1 = vec4<f32>(front.lo_power, front.hi, f32(k));
+    step_info[row] = si;
+    textureStore(march_info, texel_coords(2u * row), m0);
+    textureStore(march_info, texel_coords(2u * row + 1u), m1);
+    for (var i = 0u; i < s.repeats; i++) {
+        let again = di * params.n_steps + steps[s.repeats_begin + i].row;
+        step_info[again] = si;
+        textureStore(march_info, texel_coords(2u * again), m0);
+        textureStore(march_info, texel_coords(2u * again + 1u), m1);
+    }
 }

@@ -22,7 +22,8 @@
 @group(0) @binding(3) var<storage, read> probes: array<ProbeGpu>;
 @group(0) @binding(4) var<storage, read_write> states: array<ProbeStateGpu>;
 // MARCH_INFO_WORDS words a step (candidate_table.wgsl): dt, admissible candidates, staircase,
-// step_info.w, the staircase's least power, its most power's fuel and power, 0; two
+// step_info.w, the staircase's least power, its most power's fuel and power, the row of the
+// table whose region and hull the step searches (a repeated step's is the first's); two
 // rgba32float texels of a texel table.
 @group(0) @binding(5) var march_info: texture_storage_2d<rgba32float, read>;
 
@@ -270,12 +271,13 @@ fn main(
         if k >= params.step_end || stuck >= 0 {
             break;
         }
-        let row = probe.design * params.n_steps + k;
-        let region = row * (params.n_slots + params.front_capacity);
         // The step's march info: dt, (admissible candidates, staircase, step_info.w), the
-        // staircase's least power and its most-power entry.
-        let m0 = texel4_at(march_info, 2u * row);
-        let m1 = texel4_at(march_info, 2u * row + 1u);
+        // staircase's least power and its most-power entry, and the row whose table it is
+        // (its own, or that of the first step equal to it).
+        let m0 = texel4_at(march_info, 2u * (probe.design * params.n_steps + k));
+        let m1 = texel4_at(march_info, 2u * (probe.design * params.n_steps + k) + 1u);
+        let row = probe.design * params.n_steps + u32(m1.w);
+        let region = row * (params.n_slots + params.front_capacity);
         let dt = m0.x;
         let counts = m0.yzw;
         let lo_power = m1.x;

@@ -334,7 +334,8 @@ impl GpuSweep {
                 c.name
             )));
         }
-        let gsteps: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
+        // Each distinct step is tabulated once; its repeats point the march to its row.
+        let (gsteps, table_steps) = StepGpu::table_order(&steps);
         let n_slots = candidate_slots(opt.ratios, opt.torques);
         let per_design = design_table_entries(n_steps, n_slots) * 8;
         if max_items_per_binding(ctx, n_steps as u64 * 16) == 0
@@ -382,7 +383,7 @@ impl GpuSweep {
             info: info_buf,
             march_tex,
         } = &res;
-        let table_wg = workgroups_for(ctx, n_steps as u32, WORKGROUP).map_err(gpu_err)?;
+        let table_wg = workgroups_for(ctx, table_steps as u32, WORKGROUP).map_err(gpu_err)?;
         let distance_m: f64 = steps.iter().map(|s| s.v_mean_mps * s.dt_s).sum();
 
         let lanes = speculation_lanes(ctx);
@@ -429,6 +430,7 @@ impl GpuSweep {
                             design_begin: k as u32,
                             build_front: 1,
                             hull_base: hull_base_u32,
+                            table_steps: table_steps as u32,
                             ..self.params(n_steps, opt, n_slots, 1, 0, table_wg[0] * WORKGROUP)
                         };
                         uniform_buffer(ctx, "table params", &p)
@@ -595,7 +597,7 @@ impl GpuSweep {
             build_front: 1,
             front_capacity: FRONT_CAPACITY,
             hull_base: 0,
-            _pad2: 0,
+            table_steps: n_steps as u32,
         }
     }
 

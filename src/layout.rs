@@ -154,23 +154,83 @@ pub struct StepGpu {
     pub grade: f32,
     /// 1 inside a key-off interval.
     pub key_off: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
-    pub _pad2: u32,
+    /// The step's index in its cycle: the row of a design's table that `candidate_table`
+    /// writes for it.
+    pub row: u32,
+    /// Where this step's repeats start in the steps given to `candidate_table`, and how many
+    /// there are: the steps after the first of the cycle's steps equal to it (in every field
+    /// but `row`), whose march info and step info the kernel writes from this step's table
+    /// rather than tabulating them again ([`StepGpu::table_order`]).
+    pub repeats_begin: u32,
+    pub repeats: u32,
 }
 
 impl StepGpu {
-    pub fn from_step(s: &crate::cycle::Step) -> StepGpu {
+    /// Step `row` of a cycle, with no repeats.
+    pub fn from_step(row: usize, s: &crate::cycle::Step) -> StepGpu {
         StepGpu {
             dt_s: s.dt_s as f32,
             speed_mps: s.v_mean_mps as f32,
             accel_mps2: s.accel_mps2 as f32,
             grade: s.grade as f32,
             key_off: u32::from(s.key_off),
-            _pad0: 0,
-            _pad1: 0,
-            _pad2: 0,
+            row: row as u32,
+            repeats_begin: 0,
+            repeats: 0,
         }
+    }
+
+    /// Every step of a cycle, with no repeats.
+    pub fn cycle_steps(steps: &[crate::cycle::Step]) -> Vec<StepGpu> {
+        steps
+            .iter()
+            .enumerate()
+            .map(|(k, s)| StepGpu::from_step(k, s))
+            .collect()
+    }
+
+    /// A cycle's steps as `candidate_table` takes them, and how many it tabulates: first each
+    /// distinct step (the first of those equal to it, in the cycle's order) with the place and
+    /// number of its repeats, then the repeats, each distinct step's together. A step's table
+    /// depends only on these fields (and the design), so a repeat is not tabulated again: a
+    /// cycle's stops are one step however long, and on UDDS 996 of the 1369 steps are distinct.
+    pub fn table_order(steps: &[crate::cycle::Step]) -> (Vec<StepGpu>, usize) {
+        let all = StepGpu::cycle_steps(steps);
+        let key = |s: &StepGpu| {
+            [
+                s.dt_s.to_bits(),
+                s.speed_mps.to_bits(),
+                s.accel_mps2.to_bits(),
+                s.grade.to_bits(),
+                s.key_off,
+            ]
+        };
+        let mut first: std::collections::HashMap<[u32; 5], usize> = Default::default();
+        let mut distinct: Vec<(StepGpu, Vec<u32>)> = Vec::new();
+        for s in &all {
+            match first.entry(key(s)) {
+                std::collections::hash_map::Entry::Occupied(e) => distinct[*e.get()].1.push(s.row),
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    e.insert(distinct.len());
+                    distinct.push((*s, Vec::new()));
+                }
+            }
+        }
+        let n = distinct.len();
+        let mut out = Vec::with_capacity(all.len());
+        let mut begin = n;
+        for (s, repeats) in &distinct {
+            out.push(StepGpu {
+                repeats_begin: begin as u32,
+                repeats: repeats.len() as u32,
+                ..*s
+            });
+            begin += repeats.len();
+        }
+        for (_, repeats) in &distinct {
+            out.extend(repeats.iter().map(|&k| all[k as usize]));
+        }
+        (out, n)
     }
 }
 
@@ -211,7 +271,9 @@ pub struct SweepParamsGpu {
     /// probe marching step by step reads its hulls from neighbouring memory. 0: no hull area
     /// (`candidate_table` writes none, `pmp_sweep` reads each hull in its step's region).
     pub hull_base: u32,
-    pub _pad2: u32,
+    /// Steps `candidate_table` tabulates a design (the first of the steps it is given: those
+    /// of [`StepGpu::table_order`] that are distinct); `n_steps` is the cycle's.
+    pub table_steps: u32,
 }
 
 /// One co-state probe. Mirrors `ProbeGpu` in `shaders/shared/layout.wgsl`.
@@ -374,7 +436,9 @@ pub const STEP_INFO_HULL_UNIT: u32 = 256;
 /// f32 words of a step's march info, what `pmp_sweep` needs of the step before its search,
 /// written by `candidate_table` and read by the march as two `rgba32float` texels: (dt s,
 /// admissible candidates, staircase, `step_info.w`, the staircase's least power W, its most
-/// power's fuel kg/s and power W, 0). Mirrors `MARCH_INFO_WORDS` in `shaders/shared/layout.wgsl`.
+/// power's fuel kg/s and power W, the step of the design's table whose region and hull the
+/// step searches: its own, or for a repeated step the first equal to it). Mirrors
+/// `MARCH_INFO_WORDS` in `shaders/shared/layout.wgsl`.
 pub const MARCH_INFO_WORDS: usize = 8;
 
 /// A step's front from its `step_info`: (staircase, within the band, hull) candidates.
@@ -413,6 +477,39 @@ pub fn candidate_slots(n_ratios: u32, n_torques: u32) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Speeds 0, 0, 0, 1, 1, 0, 0 m/s a second apart: steps (mean speed, acceleration)
+    /// (0, 0), (0, 0), (0.5, 1), (1, 0), (0.5, −1), (0, 0). Distinct: steps 0, 2, 3, 4 in that
+    /// order; step 0 is repeated by steps 1 and 5, which follow the distinct ones.
+    #[test]
+    fn table_order_tabulates_each_distinct_step_once() {
+        let text = "time_s,speed_mps\n0,0\n1,0\n2,0\n3,1\n4,1\n5,0\n6,0\n";
+        let c = crate::cycle::from_csv_str(text, std::path::Path::new("t.csv")).unwrap();
+        let steps = c.steps();
+        assert_eq!(steps.len(), 6);
+        let (order, n) = StepGpu::table_order(&steps);
+        assert_eq!(n, 4);
+        let rows: Vec<u32> = order.iter().map(|s| s.row).collect();
+        assert_eq!(rows, [0, 2, 3, 4, 1, 5]);
+        let repeats: Vec<(u32, u32)> = order[..n]
+            .iter()
+            .map(|s| (s.repeats_begin, s.repeats))
+            .collect();
+        assert_eq!(repeats, [(4, 2), (6, 0), (6, 0), (6, 0)]);
+        assert_eq!((order[2].speed_mps, order[2].accel_mps2), (1.0, 0.0));
+        // A repeat is its step with its own row and no repeats of its own.
+        for s in &order[n..] {
+            assert_eq!(*s, StepGpu::from_step(s.row as usize, &steps[0]));
+            assert_eq!(
+                StepGpu { row: 0, ..*s },
+                StepGpu {
+                    repeats_begin: 0,
+                    repeats: 0,
+                    ..order[0]
+                }
+            );
+        }
+    }
 
     #[test]
     fn sizes_match_the_wgsl_structs() {

@@ -43,25 +43,40 @@ fn device_table_with(
     build_front: bool,
     hull_area: bool,
 ) -> DeviceTable {
+    let gs = StepGpu::cycle_steps(steps);
+    device_table_of(g, vehicles, &gs, steps.len(), opt, build_front, hull_area)
+}
+
+/// [`device_table_with`] for steps `gs` of which the kernel tabulates the first `table_steps`
+/// (as [`StepGpu::table_order`] gives them).
+fn device_table_of(
+    g: &GpuSweep,
+    vehicles: &[Vehicle],
+    gs: &[StepGpu],
+    table_steps: usize,
+    opt: &OptimalParams,
+    build_front: bool,
+    hull_area: bool,
+) -> DeviceTable {
     let ctx = &g.ctx;
     let n_slots = candidate_slots(opt.ratios, opt.torques);
     let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
-    let gs: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
-    let n = gd.len() * steps.len();
+    let n = gd.len() * gs.len();
     let regions = n * step_entries(n_slots) as usize;
     let entries = regions + if hull_area { n * HULL_SLOT as usize } else { 0 };
-    let wg = workgroups_for(ctx, n as u32, 64).unwrap();
+    let wg = workgroups_for(ctx, (gd.len() * table_steps) as u32, 64).unwrap();
     let params = SweepParamsGpu {
-        n_steps: steps.len() as u32,
+        n_steps: gs.len() as u32,
         n_ratios: opt.ratios,
         n_torques: opt.torques,
         n_slots,
         n_designs: gd.len() as u32,
         row_stride: wg[0] * 64,
-        step_end: steps.len() as u32,
+        step_end: gs.len() as u32,
         front_capacity: hevx::layout::FRONT_CAPACITY,
         build_front: u32::from(build_front),
         hull_base: if hull_area { regions as u32 } else { 0 },
+        table_steps: table_steps as u32,
         ..bytemuck::Zeroable::zeroed()
     };
     let k = ComputeKernel::new(
@@ -74,7 +89,7 @@ fn device_table_with(
     .unwrap();
     let pb = uniform_buffer(ctx, "p", &params);
     let db = storage_buffer(ctx, "d", &gd);
-    let sb = storage_buffer(ctx, "s", &gs);
+    let sb = storage_buffer(ctx, "s", gs);
     let tt = TexelTable::new(ctx, "t", wgpu::TextureFormat::Rg32Float, entries as u64).unwrap();
     let ib = output_buffer(ctx, "i", n as u64 * 16);
     let march_texels = (n * MARCH_INFO_WORDS / 4) as u64;
@@ -93,6 +108,45 @@ fn device_table_with(
         read_buffer(ctx, &ib, n).unwrap(),
         mt.read(ctx, march_texels).unwrap(),
     )
+}
+
+/// A cycle's repeated steps are tabulated once: with the steps in `StepGpu::table_order`, the
+/// kernel tabulates only the distinct ones (996 of UDDS's 1369 steps, 195 of NEDC's 1179, as
+/// counted by a script over the cycles' CSV files), and every step gets the step info and march
+/// info that tabulating it gives, but for the row the march is pointed to: its own for a
+/// distinct step, the first equal to it (found here by a scan) for a repeat. The distinct
+/// steps' table rows are those of tabulating every step.
+#[test]
+fn repeated_steps_are_tabulated_once() {
+    let Some(g) = sweep() else { return };
+    let opt = OptimalParams::default();
+    let vehicles = &table_designs()[..3];
+    for (name, distinct) in [("udds", 996), ("nedc", 195)] {
+        let steps = cycle::built_in(name).unwrap().steps();
+        let n = steps.len();
+        let (gs, table_steps) = StepGpu::table_order(&steps);
+        assert_eq!(table_steps, distinct, "{name}");
+        let each = StepGpu::cycle_steps(&steps);
+        let same = |a: &StepGpu, b: &StepGpu| StepGpu { row: 0, ..*a } == StepGpu { row: 0, ..*b };
+        let first: Vec<usize> = (0..n)
+            .map(|k| (0..=k).find(|&j| same(&each[j], &each[k])).unwrap())
+            .collect();
+        let (t_all, i_all, m_all) = device_table(&g, vehicles, &steps, &opt, true);
+        let (t_once, i_once, m_once) =
+            device_table_of(&g, vehicles, &gs, table_steps, &opt, true, false);
+        let per_step = step_entries(candidate_slots(opt.ratios, opt.torques)) as usize;
+        for row in 0..vehicles.len() * n {
+            let k = row % n;
+            assert_eq!(i_once[row], i_all[row], "{name} row {row}");
+            assert_eq!(m_once[row][..7], m_all[row][..7], "{name} row {row}");
+            assert_eq!(m_all[row][7], k as f32, "{name} row {row}");
+            assert_eq!(m_once[row][7], first[k] as f32, "{name} row {row}");
+            if first[k] == k {
+                let r = row * per_step..(row + 1) * per_step;
+                assert_eq!(t_once[r.clone()], t_all[r], "{name} row {row}");
+            }
+        }
+    }
 }
 
 fn table_designs() -> Vec<Vehicle> {
@@ -174,7 +228,7 @@ fn candidate_front_kernel_matches_its_twin() {
     let (raw, _, _) = device_table(&g, &vehicles, &steps, &opt, false);
     let (table, info, march) = device_table(&g, &vehicles, &steps, &opt, true);
     // The kernel's march info is the twin's of the kernel's table.
-    let gs: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
+    let gs: Vec<StepGpu> = StepGpu::cycle_steps(&steps);
     let n_slots_all = candidate_slots(opt.ratios, opt.torques) as usize;
     let want_march =
         hevx::cpu::candidate_table::candidate_march_info(&gs, &table, &info, n_slots_all);
@@ -317,7 +371,7 @@ fn march_matches_the_twin(g: &GpuSweep) {
     let n_slots = candidate_slots(opt.ratios, opt.torques);
     let vehicles: Vec<Vehicle> = designs.iter().map(Vehicle::new).collect();
     let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
-    let gs: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
+    let gs: Vec<StepGpu> = StepGpu::cycle_steps(&steps);
     let (mut table, mut info) = (Vec::new(), Vec::new());
     for v in &vehicles {
         let (t, i) = candidate_table(v, &steps, opt.ratios, opt.torques, true);

@@ -68,9 +68,11 @@ struct StepGpu {
     accel_mps2: f32,
     grade: f32,
     key_off: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
+    // The step's index in its cycle (its table's row), and where its repeats are among the
+    // steps given and how many (StepGpu::table_order in src/layout.rs).
+    row: u32,
+    repeats_begin: u32,
+    repeats: u32,
 }
 
 // Mirrors `SweepParamsGpu` in src/layout.rs.
@@ -92,7 +94,8 @@ struct SweepParamsGpu {
     // Entry of the candidate table where its hull area starts (row r's hull again at
     // hull_base + r · HULL_SLOT); 0: none.
     hull_base: u32,
-    _pad2: u32,
+    // Steps candidate_table tabulates a design (the first of those it is given).
+    table_steps: u32,
 }
 
 // Mirrors `ProbeGpu` in src/layout.rs.

@@ -628,7 +628,11 @@ mod tests {
             // first band, what shows it cannot help.
             assert_eq!(tied(plain), if plain < 1e-7 { 0 } else { 1 }, "{probes:?}");
             assert_eq!(in_band(1e-8), 0, "{probes:?}");
-            let first = if plain < 1e-7 { in_band(1e-7) } else { tied(1e-7) };
+            let first = if plain < 1e-7 {
+                in_band(1e-7)
+            } else {
+                tied(1e-7)
+            };
             assert_eq!(first, tried_first, "{probes:?}");
             // f at tie SOC t: ±0.01 + 0.2 (t − 0.7) meets 1e-3 for |t − 0.7 ∓ 0.05| ≤ 0.005.
             assert!((shot.tie.soc - 0.7).abs() > 0.044 && (shot.tie.soc - 0.7).abs() < 0.056);

@@ -376,7 +376,8 @@ pub fn candidate_table_step(
 /// rows' steps `steps`, `step_info` and regions of `table`): what `pmp_sweep` needs of a step
 /// before its search ([`crate::layout::MARCH_INFO_WORDS`] words: dt s, admissible
 /// candidates, staircase, `step_info.w`, the staircase's least power W, its most power's fuel
-/// kg/s and power W, 0). Rows run design by design, a cycle's `steps` each.
+/// kg/s and power W, the row's step: every row is tabulated here, so each is its own). Rows
+/// run design by design, a cycle's `steps` each.
 pub fn candidate_march_info(
     steps: &[StepGpu],
     table: &[[f32; 2]],
@@ -395,8 +396,8 @@ pub fn candidate_march_info(
             } else {
                 (0.0, [0.0, 0.0])
             };
-            let dt = steps[row % steps.len()].dt_s;
-            [dt, i[1], i[2], i[3], lo, hi[0], hi[1], 0.0]
+            let k = row % steps.len();
+            [steps[k].dt_s, i[1], i[2], i[3], lo, hi[0], hi[1], k as f32]
         })
         .collect()
 }

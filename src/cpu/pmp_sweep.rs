@@ -326,9 +326,10 @@ pub fn pmp_sweep_probe(
         Vec::with_capacity(nl),
     );
     while k < params.step_end as usize && stuck < 0 {
-        let row_index = probe.design as usize * n_steps + k;
-        // The step's march info: dt, the counts of step_info, the staircase's ends.
-        let mi = &march_info[row_index];
+        // The step's march info: dt, the counts of step_info, the staircase's ends, and the
+        // row whose table the step searches (its own, or the first step equal to it).
+        let mi = &march_info[probe.design as usize * n_steps + k];
+        let row_index = probe.design as usize * n_steps + mi[7] as usize;
         let dt = mi[0];
         let (lo_power, hi) = (mi[4], [mi[5], mi[6]]);
         let u = battery_ocv(d, soc);
@@ -603,7 +604,7 @@ mod tests {
                 .iter()
                 .map(|i| [i[0], i[1], i[2], (i[3] as u32 % STEP_INFO_HULL_UNIT) as f32])
                 .collect();
-            let gsteps: Vec<StepGpu> = steps.iter().map(StepGpu::from_step).collect();
+            let gsteps: Vec<StepGpu> = StepGpu::cycle_steps(&steps);
             let march = |info: &[[f32; 4]]| candidate_march_info(&gsteps, &table, info, n_slots);
             let (all, no_hull, info_all) = (march(&all), march(&no_hull), info.clone());
             let info = march(&info);
