@@ -12,7 +12,8 @@
 //! 4. when the bracket has shrunk to a jump of f across the band (candidates of several steps
 //!    tied, as on a singular arc; [`JUMP_WIDTH`]) — λ0 held, bisection on the SOC that ties
 //!    break toward, the band of ε-minimisers of H from [`TIE_FIRST_BAND_KG_S`] (1e-7 kg/s)
-//!    widened tenfold up to 1e-6 kg/s if needed.
+//!    widened tenfold up to 1e-6 kg/s, and only where those fail, the narrower bands from the
+//!    probes' own (1e-9 kg/s by default) up to it.
 //!    Each band probes the tie SOC at the target, then at its extreme on the side that moves f
 //!    toward the root, and is given up for the next at once if even that leaves f on the same
 //!    side; otherwise it bisects between the two.
@@ -66,6 +67,10 @@ enum Phase {
         lo: f64,
         hi: f64,
         stage: TieStage,
+        /// f of the plain probe at λ*, at the tie SOC the target.
+        f_star: f64,
+        /// In the bands narrower than [`TIE_FIRST_BAND_KG_S`], tried once the wider ones fail.
+        narrow: bool,
     },
     Done,
 }
@@ -90,11 +95,14 @@ pub struct Shooter {
 
 /// Widest band of ε-minimisers the tie phase tries, kg/s.
 pub const MAX_TIE_BAND_KG_S: f64 = 1e-6;
-/// Narrowest band the tie phase tries (or the probes' own band, if wider), kg/s. Narrower
-/// bands almost never share out a jump of f: starting the tie phase at 1e-9 (the default
-/// plain band), bands 1e-9 and 1e-8 made no design of 448 (`examples/shoot_trace`: 96 on UDDS
-/// with seeds 1–3, 96 on HWFET with seed 4, 64 on US06 with seed 5) meet the tolerance that
-/// would not have met it from 1e-7, and took 9.5–19 % of all probes. Within 1e-7 kg/s of the least H, ties move fuel by at most 0.14 g on UDDS.
+/// Band the tie phase starts at (or the probes' own band, if wider), kg/s; the bands below it,
+/// from the probes' own up, come last, once the wider ones have failed. They seldom share out
+/// a jump of f: tried first (as before), bands 1e-9 and 1e-8 made no design of 448 meet the
+/// tolerance that 1e-7 or 1e-6 would not have (`examples/shoot_trace`: 96 on UDDS with seeds
+/// 1–3, 96 on HWFET with seed 4, 64 on US06 with seed 5) while taking 9.5–19 % of all probes;
+/// but on the mild-hybrid study 2 designs of 4200 meet it only in them. Last, they cost 1.5–14 %
+/// fewer probes than first on those sets, and the same designs converge. Within 1e-7 kg/s of
+/// the least H, ties move fuel by at most 0.14 g on UDDS.
 pub const TIE_FIRST_BAND_KG_S: f64 = 1e-7;
 /// Tie-SOC bisections per band: the tie SOC to 2⁻¹² of its half range (1.2e-4), finer than
 /// the charge-sustaining tolerance; on the bench workload a band that helps at all meets the
@@ -140,21 +148,25 @@ impl Shooter {
     }
 
     /// The tie phase at `band`, from its first probe (the tie SOC at the target), or from the
-    /// extreme where `known` gives f at the target already (the plain probe at λ*, in the
-    /// plain band).
+    /// extreme in the plain band, where the plain probe at λ* gave f at the target (`f_star`)
+    /// already.
     fn tie_band_start(
         &self,
         lambda_star: f64,
         band: f64,
         lo: f64,
         hi: f64,
-        known: Option<f64>,
+        f_star: f64,
+        narrow: bool,
     ) -> Phase {
-        let stage = match known {
-            Some(f) => TieStage::Extreme(f > 0.0),
-            None => TieStage::Mid,
+        let stage = if band == self.tie_band {
+            TieStage::Extreme(f_star > 0.0)
+        } else {
+            TieStage::Mid
         };
         Phase::Tie {
+            f_star,
+            narrow,
             lambda_star,
             band,
             t_lo: self.target - 0.5,
@@ -198,10 +210,8 @@ impl Shooter {
                     } else {
                         (hi, raw.1)
                     };
-                    // f at the target is known where the first band is the plain one.
                     let band = self.tie_band.max(TIE_FIRST_BAND_KG_S);
-                    let known = (band == self.tie_band).then_some(f_star);
-                    self.phase = self.tie_band_start(lambda_star, band, lo, hi, known);
+                    self.phase = self.tie_band_start(lambda_star, band, lo, hi, f_star, false);
                     return self.next_probe();
                 }
                 let n = n + 1;
@@ -232,14 +242,27 @@ impl Shooter {
                 lo,
                 hi,
                 stage,
+                f_star,
+                narrow,
             } => {
-                if self.iterations >= self.max_iterations || band > MAX_TIE_BAND_KG_S * (1.0 + 1e-9)
+                // The wide bands, then (from the plain band) the narrow ones.
+                let plain = self.tie_band.max(1e-12);
+                let wide_done = band > MAX_TIE_BAND_KG_S * (1.0 + 1e-9);
+                let narrow_done = narrow && band >= TIE_FIRST_BAND_KG_S * (1.0 - 1e-9);
+                let no_narrow = plain >= TIE_FIRST_BAND_KG_S * (1.0 - 1e-9);
+                if self.iterations >= self.max_iterations || narrow_done || (wide_done && no_narrow)
                 {
                     self.finish_tie(lo, hi, lambda_star);
                     return None;
                 }
+                if wide_done {
+                    self.phase = self.tie_band_start(lambda_star, plain, lo, hi, f_star, true);
+                    return self.next_probe();
+                }
                 if count >= TIE_STEPS_PER_BAND || t_hi - t_lo <= 1e-9 {
-                    self.phase = self.tie_band_start(lambda_star, band * 10.0, lo, hi, None);
+                    let next =
+                        self.tie_band_start(lambda_star, band * 10.0, lo, hi, f_star, narrow);
+                    self.phase = next;
                     return self.next_probe();
                 }
                 let soc = match stage {
@@ -389,6 +412,8 @@ impl Shooter {
                 lo,
                 hi,
                 stage,
+                f_star,
+                narrow,
             } => {
                 let t = p.tie.soc;
                 let (stage, count) = match stage {
@@ -427,6 +452,8 @@ impl Shooter {
                     lo,
                     hi,
                     stage,
+                    f_star,
+                    narrow,
                 };
             }
             Phase::Done => {}
@@ -603,9 +630,10 @@ mod tests {
 
     /// A jump of f across the band at λ0 = −0.9 that only the widest band's ties can share
     /// out: the tie phase starts at TIE_FIRST_BAND_KG_S (the plain band 1e-9 and 1e-8 are not
-    /// tried), and each band that cannot help costs what shows it — two probes (at the target,
-    /// then ties broken all the way), or one where the probes' own band is the first (f at the
-    /// target known from the bracket) — before the widest one meets the tolerance.
+    /// tried once a wider one meets the tolerance), and each band that cannot help costs what
+    /// shows it — two probes (at the target, then ties broken all the way), or one where the
+    /// probes' own band is the first (f at the target known from the bracket) — before the
+    /// widest one meets the tolerance.
     #[test]
     fn a_band_that_cannot_help_is_left_after_showing_it() {
         let f = |p: &Probe| {
@@ -637,5 +665,42 @@ mod tests {
             // f at tie SOC t: ±0.01 + 0.2 (t − 0.7) meets 1e-3 for |t − 0.7 ∓ 0.05| ≤ 0.005.
             assert!((shot.tie.soc - 0.7).abs() > 0.044 && (shot.tie.soc - 0.7).abs() < 0.056);
         }
+    }
+
+    /// The same jump shared out only by the ties of band 1e-8: the wide bands fail first (two
+    /// probes each), then the narrow ones are tried from the plain band up (one probe in it, f
+    /// at the target known), and 1e-8 meets the tolerance.
+    #[test]
+    fn the_narrow_bands_come_last() {
+        let (shot, probes) = shoot(|p: &Probe| {
+            let base = if p.lambda0 < -0.9 { 0.01 } else { -0.01 };
+            let share = if (p.tie.band_kg_s - 1e-8).abs() < 1e-12 {
+                0.2
+            } else {
+                0.0
+            };
+            0.7 + base + share * (p.tie.soc - 0.7)
+        });
+        assert!(shot.converged, "{shot:?}");
+        assert_eq!(shot.tie.band_kg_s, 1e-8, "{shot:?}");
+        // The bands of the tie probes (those off the target, and every probe of a band other
+        // than the plain one), in the order tried.
+        let mut order: Vec<f64> = Vec::new();
+        for p in &probes {
+            let b = p.tie.band_kg_s;
+            let tie = b != 1e-9 || p.tie.soc != 0.7;
+            if tie && order.last() != Some(&b) {
+                order.push(b);
+            }
+        }
+        assert_eq!(order, [1e-7, 1e-6, 1e-9, 1e-8], "{probes:?}");
+        let in_band = |b: f64| probes.iter().filter(|p| p.tie.band_kg_s == b).count();
+        assert_eq!(in_band(1e-7), 2, "{probes:?}");
+        assert_eq!(in_band(1e-6), 2, "{probes:?}");
+        let tied_plain = probes
+            .iter()
+            .filter(|p| p.tie.band_kg_s == 1e-9 && p.tie.soc != 0.7)
+            .count();
+        assert_eq!(tied_plain, 1, "{probes:?}");
     }
 }
