@@ -165,7 +165,7 @@ fn candidate_table_put(tally: Tally, slot: u32, c: StepCost) -> Tally {
 }
 
 // The outcome of the engine torque of turn `jj` at the crankshaft request `cr` (from the
-// highest, `tmax`, down).
+// highest, `tmax`, down; the twin's candidate_table_fill works it out in its loop).
 fn candidate_table_torque(d: DesignGpu, dm: Demand, cr: CrankRequest, tmax: f32, last: f32, jj: u32) -> StepCost {
     let j = params.n_torques - 1u - min(jj, params.n_torques - 1u);
     let p_max = d.bat_power_max_w;
@@ -278,8 +278,6 @@ struct Front {
     // The hull's top two entries (hull[n_hull - 1] and hull[n_hull - 2], where there are).
     top: vec3<f32>,
     below: vec3<f32>,
-    // Where candidate_front_put would have the candidate written in `room`.
-    slot: u32,
 }
 
 // Pushes staircase candidate `g` (fuel, power) onto the hull, first dropping the candidates
@@ -324,11 +322,11 @@ fn candidate_hull_push(fr: Front, g: vec2<f32>) -> Front {
 }
 
 // Adds the least-fuel candidate `g` of one power to the front, judged against `f_min`, the
-// least fuel of all candidates of less power, where `want`; returns the front and the entry of
-// `room` to write `g` to (FRONT_CAPACITY, a spare one, where it is not put). The caller writes
-// it whether or not it is put, with no branch around the write: llvmpipe runs a store under a
-// branch that differs between invocations lane by lane, each lane behind a branch of its own
-// (tables ~2 % faster without).
+// least fuel of all candidates of less power, where `want`. It writes `room` whether or not the
+// candidate is put (at FRONT_CAPACITY, a spare entry, where it is not), with no branch around
+// the write, and its callers call it at every turn: llvmpipe runs a store under a branch that
+// differs between invocations lane by lane, each lane behind a branch of its own (tables ~2 %
+// faster without).
 fn candidate_front_put(fr: Front, g: vec2<f32>, f_min: f32, want: bool) -> Front {
     var o = fr;
     let near = g.x >= f_min;
@@ -340,7 +338,7 @@ fn candidate_front_put(fr: Front, g: vec2<f32>, f_min: f32, want: bool) -> Front
     let strict = put && !near;
     o.lo_power = select(o.lo_power, g.y, strict && o.strict == 0u);
     o.hi = select(o.hi, g, strict);
-    o.slot = select(FRONT_CAPACITY, select(o.strict, params.front_capacity - o.near, near), put);
+    room[select(FRONT_CAPACITY, select(o.strict, params.front_capacity - o.near, near), put)] = g;
     o.strict += select(0u, 1u, strict);
     return o;
 }
@@ -376,7 +374,7 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
     // has less fuel than all of less power, within the band when less than that plus
     // FRONT_TIE_BAND_KG_S. Once the staircase reaches no fuel only candidates of more power
     // and less fuel than the band can follow: one pass adds them.
-    var fr = Front(base + params.n_slots, 0u, 0u, true, kappa, 0u, true, 0.0, vec2<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), 0u);
+    var fr = Front(base + params.n_slots, 0u, 0u, true, kappa, 0u, true, 0.0, vec2<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
     var f_min = INF;
     var g = vec2<f32>(INF, INF);
     var tail = false;
@@ -394,15 +392,12 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
         }
         let flush = g.x < INF && (o == m || key.y != g.y);
         fr = candidate_front_put(fr, g, f_min, flush);
-        room[fr.slot] = g;
         if flush {
             f_min = min(f_min, g.x);
-        }
-        if f_min <= 0.0 {
-            tail = true;
-            break;
-        }
-        if flush {
+            if f_min <= 0.0 {
+                tail = true;
+                break;
+            }
             g = vec2<f32>(INF, INF);
         }
         if o == m {
@@ -433,13 +428,11 @@ fn candidate_front(base: u32, m: u32, t: Tally, kappa: f32) -> FrontBuilt {
             for (var i = 0u; i < t.n_tail; i++) {
                 let e = cand[tail_at[i]];
                 fr = candidate_front_put(fr, e, 0.0, e.y > g.y);
-                room[fr.slot] = e;
             }
         } else {
             for (var s = 0u; s < m; s++) {
                 let e = cand[s];
                 fr = candidate_front_put(fr, e, 0.0, e.x < FRONT_TIE_BAND_KG_S && e.y > g.y);
-                room[fr.slot] = e;
             }
         }
     }
@@ -511,13 +504,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let si = vec4<f32>(unmet, info);
     let m0 = vec4<f32>(s.dt_s, info);
     let m1 = vec4<f32>(front.lo_power, front.hi, f32(k));
+    candidate_table_infos(row, si, m0, m1);
+    for (var i = 0u; i < s.repeats; i++) {
+        candidate_table_infos(di * params.n_steps + steps[s.repeats_begin + i].row, si, m0, m1);
+    }
+}
+
+// Writes row `row`'s step info `si` and march info (`m0`, `m1`).
+fn candidate_table_infos(row: u32, si: vec4<f32>, m0: vec4<f32>, m1: vec4<f32>) {
     step_info[row] = si;
     textureStore(march_info, texel_coords(2u * row), m0);
     textureStore(march_info, texel_coords(2u * row + 1u), m1);
-    for (var i = 0u; i < s.repeats; i++) {
-        let again = di * params.n_steps + steps[s.repeats_begin + i].row;
-        step_info[again] = si;
-        textureStore(march_info, texel_coords(2u * again), m0);
-        textureStore(march_info, texel_coords(2u * again + 1u), m1);
-    }
 }

@@ -274,8 +274,9 @@ fn main(
         // The step's march info: dt, (admissible candidates, staircase, step_info.w), the
         // staircase's least power and its most-power entry, and the row whose table it is
         // (its own, or that of the first step equal to it).
-        let m0 = texel4_at(march_info, 2u * (probe.design * params.n_steps + k));
-        let m1 = texel4_at(march_info, 2u * (probe.design * params.n_steps + k) + 1u);
+        let own = probe.design * params.n_steps + k;
+        let m0 = texel4_at(march_info, 2u * own);
+        let m1 = texel4_at(march_info, 2u * own + 1u);
         let row = probe.design * params.n_steps + u32(m1.w);
         let region = row * (params.n_slots + params.front_capacity);
         let dt = m0.x;
