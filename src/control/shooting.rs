@@ -6,7 +6,8 @@
 //! f(λ0) = SOC(t_f) − target falls as λ0 rises (a cheaper battery is drawn more), roughly as
 //! [`SLOPE`] · ln(λ0 / λ0*) near the root λ0*, and flat where SOC runs into its window. Phases:
 //! 1. the energy-equivalent guess; 2. a bracket grown geometrically from it, its first step
-//!    what the slope says f asks for (half again, to bracket at once), then tripling;
+//!    what the slope says f asks for (half again, to bracket at once; [`SLOPE_DOWN`] below
+//!    the guess), then tripling;
 //! 3. Illinois false position on the bracket, bisecting every [`BISECT_EVERY`]th step (against
 //!    stalling on a steppy f) and whenever the secant leaves it;
 //! 4. when the bracket has shrunk to a jump of f across the band (candidates of several steps
@@ -116,6 +117,14 @@ const JUMP_WIDTH: f64 = 1e-6;
 /// dSOC(t_f)/d ln|λ0| near the root, typical of the designs of `random_designs` on UDDS
 /// (0.66–0.76 measured, `examples/shoot_trace`): sizes the bracket's first step.
 pub const SLOPE: f64 = 0.7;
+/// The same for roots below the guess (SOC(t_f) short of the target at the guess, typically
+/// the larger engines): 2.6–3.1 from the guess to the root on UDDS (`examples/march_stats`
+/// with DESIGNS=1). Sized by [`SLOPE`], the first step there overshot the root several times
+/// over and ran SOC into the window's ceiling, where the steps search every candidate: with
+/// this, 4.5–7 % fewer probes and 16–40 % fewer search rounds on UDDS and HWFET (256 designs
+/// of seeds 1–3, 128 of seed 5), the same designs converging (US06, 128 of seed 7: the same
+/// probes).
+pub const SLOPE_DOWN: f64 = 3.0;
 
 impl Shooter {
     /// A shooting toward `target` starting from `guess` (see `pmp_lambda_guess`).
@@ -318,7 +327,10 @@ impl Shooter {
         match self.phase.clone() {
             Phase::Start => {
                 // f ≈ SLOPE · ln(λ0/λ0*): the step that would reach the root, half again.
-                let step = (1.5 * f.abs() / SLOPE).clamp(0.02, 0.5) * self.scale;
+                // Steeper below the guess (f < 0), where a step too long runs SOC into the
+                // window's ceiling.
+                let slope = if f > 0.0 { SLOPE } else { SLOPE_DOWN };
+                let step = (1.5 * f.abs() / slope).clamp(0.02, 0.5) * self.scale;
                 self.phase = Phase::Expand {
                     up: f > 0.0,
                     step,
@@ -609,22 +621,24 @@ mod tests {
         (sh.shot().unwrap().clone(), probes)
     }
 
-    /// f = SLOPE · ln(λ0/λ0*), flat beyond +0.1 and −0.2 where SOC runs into its window (the
-    /// shape of a real design's): a root within 15 % of the guess is bracketed by the first
-    /// step and met within 5 simulations. (With the first step half the guess, as before the
-    /// slope sized it, λ0* = −1.05 took 6.)
+    /// f = SLOPE · ln(λ0/λ0*) (SLOPE_DOWN for a root below the guess), flat beyond +0.1 and
+    /// −0.2 where SOC runs into its window (the shape of a real design's): a root within 15 %
+    /// above the guess, or 6 % below it (f at the guess within the window), is bracketed by the
+    /// first step and met within 5 simulations. (With the first step half the guess, as before
+    /// the slope sized it, λ0* = −1.05 took 6.)
     #[test]
     fn a_root_near_the_guess_is_met_within_five_probes() {
-        for root in [-0.85, -0.88, -0.9, -0.95, -1.05, -1.15] {
+        for root in [-0.85, -0.88, -0.9, -0.95, -1.02, -1.04, -1.06] {
+            let slope = if root > -1.0 { SLOPE } else { SLOPE_DOWN };
             let (shot, probes) =
-                shoot(|p: &Probe| 0.7 + (SLOPE * (p.lambda0 / root).ln()).clamp(-0.2, 0.1));
+                shoot(|p: &Probe| 0.7 + (slope * (p.lambda0 / root).ln()).clamp(-0.2, 0.1));
             assert!(shot.converged, "root {root}: {shot:?}");
             assert!(
                 probes.len() <= 5,
                 "root {root}: {} probes {probes:?}",
                 probes.len()
             );
-            assert!((shot.lambda0 / root - 1.0).abs() < 1e-3 / SLOPE * 1.01);
+            assert!((shot.lambda0 / root - 1.0).abs() < 1e-3 / slope * 1.01);
         }
     }
 

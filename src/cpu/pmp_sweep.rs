@@ -293,6 +293,35 @@ fn pmp_entry(at: usize, s: usize, n1: usize, gap: usize) -> usize {
     }
 }
 
+/// What the steps a march visited searched, by kind (index 0 every admissible candidate, 1 the
+/// staircase, 2 the staircase and the candidates within the band, 3 the hull): the steps, the
+/// rounds of pass 1 (the lanes' folds, an entry each a lane), those of pass 2 where ties ran
+/// it, and why a step searched every candidate (no front, λ > 0, or the window or the tie band
+/// ruling the staircase out). For measuring (`examples/march_stats`); the kernel keeps none.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SearchCounts {
+    pub visits: [u64; 4],
+    pub rounds: [u64; 4],
+    pub tie_rounds: [u64; 4],
+    pub no_front: u64,
+    pub positive_costate: u64,
+    pub window_or_band: u64,
+}
+
+impl SearchCounts {
+    /// Adds `o`'s counts.
+    pub fn add(&mut self, o: &SearchCounts) {
+        for k in 0..4 {
+            self.visits[k] += o.visits[k];
+            self.rounds[k] += o.rounds[k];
+            self.tie_rounds[k] += o.tie_rounds[k];
+        }
+        self.no_front += o.no_front;
+        self.positive_costate += o.positive_costate;
+        self.window_or_band += o.window_or_band;
+    }
+}
+
 /// One subgroup of the kernel on `lanes` lanes: from `state.next_step` toward `step_end`,
 /// stopping before a step that would take its loops past `loop_budget`. Each lane folds its
 /// share of a step's entries (lane l: l, l + lanes, …) and the lanes' results are reduced, as
@@ -306,6 +335,31 @@ pub fn pmp_sweep_probe(
     march_info: &[[f32; MARCH_INFO_WORDS]],
     probe: &ProbeGpu,
     state: &ProbeStateGpu,
+) -> ProbeStateGpu {
+    let mut counts = SearchCounts::default();
+    pmp_sweep_probe_counted(
+        params,
+        lanes,
+        designs,
+        table,
+        march_info,
+        probe,
+        state,
+        &mut counts,
+    )
+}
+
+/// [`pmp_sweep_probe`], counting into `counts` what each step searched.
+#[allow(clippy::too_many_arguments)]
+pub fn pmp_sweep_probe_counted(
+    params: &SweepParamsGpu,
+    lanes: u32,
+    designs: &[DesignGpu],
+    table: &[[f32; 2]],
+    march_info: &[[f32; MARCH_INFO_WORDS]],
+    probe: &ProbeGpu,
+    state: &ProbeStateGpu,
+    counts: &mut SearchCounts,
 ) -> ProbeStateGpu {
     let d = &designs[probe.design as usize];
     let n_steps = params.n_steps as usize;
@@ -343,8 +397,10 @@ pub fn pmp_sweep_probe(
         let mut gap = 0;
         let (n_strict, n_near, n_hull) = front_counts(mi[2], mi[3]);
         let (n_strict, n_near, n_hull) = (n_strict as usize, n_near as usize, n_hull as usize);
+        let mut kind = 0usize;
         if n_strict > 0 {
             let use_front = pmp_front_use(d, soc, lambda, u, r, dt, lo_power, probe);
+            kind = use_front as usize;
             if use_front > 0 {
                 at += n_slots;
                 n = n_strict;
@@ -354,6 +410,7 @@ pub fn pmp_sweep_probe(
                     gap = params.front_capacity as usize - n;
                 } else if n_hull > 0 && pmp_hull_use(d, soc, lambda, u, r, dt, lo_power, hi, probe)
                 {
+                    kind = 3;
                     at += n_strict;
                     n = n_hull;
                     n1 = n;
@@ -362,6 +419,17 @@ pub fn pmp_sweep_probe(
         }
         if used + pmp_step_loops(n as u32, true, lanes) > params.loop_budget {
             break;
+        }
+        counts.visits[kind] += 1;
+        counts.rounds[kind] += n.div_ceil(nl) as u64;
+        if kind == 0 {
+            if n_strict == 0 {
+                counts.no_front += 1;
+            } else if lambda > 0.0 {
+                counts.positive_costate += 1;
+            } else {
+                counts.window_or_band += 1;
+            }
         }
         let entry = |s: usize| table[pmp_entry(at, s, n1, gap)];
         // Pass 1: least H within the window (and its argmin), and over all as the fallback.
@@ -407,6 +475,9 @@ pub fn pmp_sweep_probe(
             up: soc < probe.tie_soc,
         };
         let ties = h2 <= w.band;
+        if ties {
+            counts.tie_rounds[kind] += n.div_ceil(nl) as u64;
+        }
         used += pmp_step_loops(n as u32, ties, lanes);
         if ties {
             let t = PmpTie {
@@ -459,6 +530,28 @@ pub fn pmp_sweep(
     march_info: &[[f32; MARCH_INFO_WORDS]],
     probes: &[ProbeGpu],
 ) -> Vec<ProbeStateGpu> {
+    let mut counts = SearchCounts::default();
+    pmp_sweep_counted(
+        params,
+        lanes,
+        designs,
+        table,
+        march_info,
+        probes,
+        &mut counts,
+    )
+}
+
+/// [`pmp_sweep`], counting into `counts` what each step of every probe searched.
+pub fn pmp_sweep_counted(
+    params: &SweepParamsGpu,
+    lanes: u32,
+    designs: &[DesignGpu],
+    table: &[[f32; 2]],
+    march_info: &[[f32; MARCH_INFO_WORDS]],
+    probes: &[ProbeGpu],
+    counts: &mut SearchCounts,
+) -> Vec<ProbeStateGpu> {
     let whole = SweepParamsGpu {
         step_end: params.n_steps,
         ..*params
@@ -470,7 +563,9 @@ pub fn pmp_sweep(
                 ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0);
             while st.next_step < whole.step_end && st.stuck_step < 0 {
                 let before = st.next_step;
-                st = pmp_sweep_probe(&whole, lanes, designs, table, march_info, p, &st);
+                st = pmp_sweep_probe_counted(
+                    &whole, lanes, designs, table, march_info, p, &st, counts,
+                );
                 assert!(
                     st.next_step > before || st.stuck_step >= 0,
                     "loop budget {} is less than one step needs",
