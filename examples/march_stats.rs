@@ -44,7 +44,7 @@ fn main() {
     let mut by_class = [SearchCounts::default(); 3];
     let mut probes_by = [0u64; 3];
     let mut converged = 0;
-    for d in &designs {
+    for (di, d) in designs.iter().enumerate() {
         let v = Vehicle::new(d);
         let gd = [DesignGpu::from_vehicle(&v)];
         let (table, info) = candidate_table(&v, &steps, opt.ratios, opt.torques, true);
@@ -94,6 +94,14 @@ fn main() {
             let f = f64::from(r.soc) - soc0;
             if class == 0 {
                 plain.push((p.lambda0, f));
+            }
+            if std::env::var("PROBES").is_ok() {
+                println!(
+                    "P {} {} {}",
+                    di,
+                    counts.visits.iter().sum::<u64>(),
+                    counts.rounds.iter().chain(&counts.tie_rounds).sum::<u64>()
+                );
             }
             if trace {
                 println!(
