@@ -17,7 +17,9 @@
 //!    probes' own (1e-9 kg/s by default) up to it.
 //!    Each band probes the tie SOC at the target, then at its extreme on the side that moves f
 //!    toward the root, and is given up for the next at once if even that leaves f on the same
-//!    side; otherwise it bisects between the two.
+//!    side; otherwise it bisects between the two — and, where f jumps across the bracket by
+//!    more than [`TIE_WIDE_JUMP`], gives the band up once [`TIE_STALL_STEPS`] bisections in a
+//!    row find f near the bracket's ends again.
 
 use super::pmp::{March, Shot, Tie};
 
@@ -72,6 +74,11 @@ enum Phase {
         f_star: f64,
         /// In the bands narrower than [`TIE_FIRST_BAND_KG_S`], tried once the wider ones fail.
         narrow: bool,
+        /// f as marched at the bracket's two ends, and how many of this band's bisections in a
+        /// row have found f near one of them again (counted where f jumps by more than
+        /// [`TIE_WIDE_JUMP`]; at [`TIE_STALL_STEPS`] the band is given up).
+        ends: (f64, f64),
+        stalled: u32,
     },
     Done,
 }
@@ -109,6 +116,24 @@ pub const TIE_FIRST_BAND_KG_S: f64 = 1e-7;
 /// the charge-sustaining tolerance; on the bench workload a band that helps at all meets the
 /// tolerance within 10.
 const TIE_STEPS_PER_BAND: u32 = 12;
+/// Jump of f across the bracket, in SOC, past which a tie band's bisections that keep finding f
+/// near one of the bracket's ends ([`TIE_STALL_F`], [`TIE_STALL_STEPS`] in a row) give the band
+/// up for the next. On 1408 random designs (`examples/march_stats`: 256 on UDDS with
+/// seeds 1–4, 128 on HWFET with seeds 5 and 6, 128 on US06 with seed 7), no design whose f
+/// jumped by more than 0.013 met the tolerance in the tie phase, and each of the 26 that jumped
+/// by more than 0.10 (one side's SOC run into the window's ceiling: packs of one or two strings)
+/// ran through every band, 27–48 probes, finding f only near the two ends; on the analytic
+/// sliding arc (`tests/optimal.rs`) f jumps by 0.28 and the first band's bisections find values
+/// between at once. With this, 3–9 % fewer probes on UDDS (256 designs, seeds 1–4), the
+/// same designs converging there, on HWFET, US06 and NYCC (128, seeds 6, 8, 9) and in the
+/// mild-hybrid study (4200 designs; ending the whole tie phase at the first such band instead
+/// lost 3 of them there).
+pub const TIE_WIDE_JUMP: f64 = 0.05;
+/// How near f at one of the bracket's ends a bisection's f counts as found again (ten times the
+/// default tolerance; on the designs above, f near the ends stayed within 0.004 of them).
+const TIE_STALL_F: f64 = 0.01;
+/// Bisections in a row finding f near the bracket's ends after which a band is given up.
+pub const TIE_STALL_STEPS: u32 = 3;
 /// Every how many false-position steps one bisects instead.
 const BISECT_EVERY: u32 = 8;
 /// Width of the bracket, relative to the guess, below which f is taken to jump across it:
@@ -159,6 +184,7 @@ impl Shooter {
     /// The tie phase at `band`, from its first probe (the tie SOC at the target), or from the
     /// extreme in the plain band, where the plain probe at λ* gave f at the target (`f_star`)
     /// already.
+    #[allow(clippy::too_many_arguments)]
     fn tie_band_start(
         &self,
         lambda_star: f64,
@@ -167,6 +193,7 @@ impl Shooter {
         hi: f64,
         f_star: f64,
         narrow: bool,
+        ends: (f64, f64),
     ) -> Phase {
         let stage = if band == self.tie_band {
             TieStage::Extreme(f_star > 0.0)
@@ -184,6 +211,8 @@ impl Shooter {
             lo,
             hi,
             stage,
+            ends,
+            stalled: 0,
         }
     }
 
@@ -220,7 +249,7 @@ impl Shooter {
                         (hi, raw.1)
                     };
                     let band = self.tie_band.max(TIE_FIRST_BAND_KG_S);
-                    self.phase = self.tie_band_start(lambda_star, band, lo, hi, f_star, false);
+                    self.phase = self.tie_band_start(lambda_star, band, lo, hi, f_star, false, raw);
                     return self.next_probe();
                 }
                 let n = n + 1;
@@ -253,6 +282,8 @@ impl Shooter {
                 stage,
                 f_star,
                 narrow,
+                ends,
+                stalled,
             } => {
                 // The wide bands, then (from the plain band) the narrow ones.
                 let plain = self.tie_band.max(1e-12);
@@ -265,12 +296,14 @@ impl Shooter {
                     return None;
                 }
                 if wide_done {
-                    self.phase = self.tie_band_start(lambda_star, plain, lo, hi, f_star, true);
+                    self.phase =
+                        self.tie_band_start(lambda_star, plain, lo, hi, f_star, true, ends);
                     return self.next_probe();
                 }
-                if count >= TIE_STEPS_PER_BAND || t_hi - t_lo <= 1e-9 {
+                if count >= TIE_STEPS_PER_BAND || t_hi - t_lo <= 1e-9 || stalled >= TIE_STALL_STEPS
+                {
                     let next =
-                        self.tie_band_start(lambda_star, band * 10.0, lo, hi, f_star, narrow);
+                        self.tie_band_start(lambda_star, band * 10.0, lo, hi, f_star, narrow, ends);
                     self.phase = next;
                     return self.next_probe();
                 }
@@ -426,6 +459,8 @@ impl Shooter {
                 stage,
                 f_star,
                 narrow,
+                ends,
+                mut stalled,
             } => {
                 let t = p.tie.soc;
                 let (stage, count) = match stage {
@@ -452,6 +487,13 @@ impl Shooter {
                         } else {
                             t_lo = t;
                         }
+                        // Across a jump wider than ties share out here, bisections that keep
+                        // finding f at the bracket's ends find nothing between them: the band
+                        // is given up (next_probe) after TIE_STALL_STEPS of them.
+                        let wide = (ends.0 - ends.1).abs() > TIE_WIDE_JUMP;
+                        let again =
+                            (f - ends.0).abs() <= TIE_STALL_F || (f - ends.1).abs() <= TIE_STALL_F;
+                        stalled = if wide && again { stalled + 1 } else { 0 };
                         (TieStage::Bisect, count + 1)
                     }
                 };
@@ -466,6 +508,8 @@ impl Shooter {
                     stage,
                     f_star,
                     narrow,
+                    ends,
+                    stalled,
                 };
             }
             Phase::Done => {}
@@ -679,6 +723,48 @@ mod tests {
             // f at tie SOC t: ±0.01 + 0.2 (t − 0.7) meets 1e-3 for |t − 0.7 ∓ 0.05| ≤ 0.005.
             assert!((shot.tie.soc - 0.7).abs() > 0.044 && (shot.tie.soc - 0.7).abs() < 0.056);
         }
+    }
+
+    /// A jump of f across the bracket wider than TIE_WIDE_JUMP (+0.10 / −0.02, SOC running into
+    /// its ceiling on one side) that no tie SOC shares out: in each band whose extreme crosses
+    /// the target, the bisections keep finding f at the ends, and after TIE_STALL_STEPS of them
+    /// the band is given up (12 probes a band before). A jump as wide that the ties do share out
+    /// (as on the analytic sliding arc) is still met, and so is a narrower one where they do
+    /// only in a later band.
+    #[test]
+    fn a_wide_jump_ties_cannot_share_gives_each_band_up_early() {
+        let steppy = |p: &Probe| {
+            let high = p.lambda0 < -0.9 || (p.tie.band_kg_s > 5e-8 && p.tie.soc > 0.75);
+            0.7 + if high { 0.1 } else { -0.02 }
+        };
+        let (shot, probes) = shoot(steppy);
+        assert!(!shot.converged, "{shot:?}");
+        let in_band = |b: f64| probes.iter().filter(|p| p.tie.band_kg_s == b).count();
+        // Each wide band: its target and extreme, then TIE_STALL_STEPS bisections.
+        for band in [1e-7, 1e-6] {
+            assert_eq!(in_band(band), 2 + TIE_STALL_STEPS as usize, "{probes:?}");
+        }
+        // The same jump, shared out by the tie SOC: met in the first band.
+        let (shot, _) = shoot(|p: &Probe| {
+            let base = if p.lambda0 < -0.9 { 0.1 } else { -0.02 };
+            let share = if p.tie.band_kg_s > 5e-8 { 0.5 } else { 0.0 };
+            0.7 + base + share * (p.tie.soc - 0.7)
+        });
+        assert!(shot.converged, "{shot:?}");
+        assert_eq!(shot.tie.band_kg_s, 1e-7, "{shot:?}");
+        // A wide jump that only band 1e-6 shares out, the first band's bisections stalling.
+        let (shot, probes) = shoot(|p: &Probe| {
+            let base = if p.lambda0 < -0.9 { 0.1 } else { -0.02 };
+            let share = if p.tie.band_kg_s > 5e-7 { 0.5 } else { 0.0 };
+            let high = p.tie.band_kg_s > 5e-8 && p.tie.band_kg_s < 5e-7 && p.tie.soc > 0.75;
+            0.7 + if high {
+                0.1
+            } else {
+                base + share * (p.tie.soc - 0.7)
+            }
+        });
+        assert!(shot.converged, "{shot:?} {probes:?}");
+        assert_eq!(shot.tie.band_kg_s, 1e-6, "{shot:?}");
     }
 
     /// The same jump shared out only by the ties of band 1e-8: the wide bands fail first (two
