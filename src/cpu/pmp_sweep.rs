@@ -325,33 +325,9 @@ impl SearchCounts {
 /// One subgroup of the kernel on `lanes` lanes: from `state.next_step` toward `step_end`,
 /// stopping before a step that would take its loops past `loop_budget`. Each lane folds its
 /// share of a step's entries (lane l: l, l + lanes, …) and the lanes' results are reduced, as
-/// the kernel's lanes do.
+/// the kernel's lanes do. What each step searched is counted into `counts`.
 #[allow(clippy::too_many_arguments)]
 pub fn pmp_sweep_probe(
-    params: &SweepParamsGpu,
-    lanes: u32,
-    designs: &[DesignGpu],
-    table: &[[f32; 2]],
-    march_info: &[[f32; MARCH_INFO_WORDS]],
-    probe: &ProbeGpu,
-    state: &ProbeStateGpu,
-) -> ProbeStateGpu {
-    let mut counts = SearchCounts::default();
-    pmp_sweep_probe_counted(
-        params,
-        lanes,
-        designs,
-        table,
-        march_info,
-        probe,
-        state,
-        &mut counts,
-    )
-}
-
-/// [`pmp_sweep_probe`], counting into `counts` what each step searched.
-#[allow(clippy::too_many_arguments)]
-pub fn pmp_sweep_probe_counted(
     params: &SweepParamsGpu,
     lanes: u32,
     designs: &[DesignGpu],
@@ -563,9 +539,7 @@ pub fn pmp_sweep_counted(
                 ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0);
             while st.next_step < whole.step_end && st.stuck_step < 0 {
                 let before = st.next_step;
-                st = pmp_sweep_probe_counted(
-                    &whole, lanes, designs, table, march_info, p, &st, counts,
-                );
+                st = pmp_sweep_probe(&whole, lanes, designs, table, march_info, p, &st, counts);
                 assert!(
                     st.next_step > before || st.stuck_step >= 0,
                     "loop budget {} is less than one step needs",
