@@ -65,13 +65,7 @@ fn main() {
         };
         let soc0 = v.battery.soc_initial;
         let guess = pmp_lambda_guess(&v, soc0);
-        let mut sh = Shooter::new(
-            guess,
-            soc0,
-            opt.soc_tolerance,
-            opt.max_iterations,
-            opt.tie_kg_s,
-        );
+        let mut sh = Shooter::with_params(guess, soc0, &opt);
         let mut plain: Vec<(f64, f64)> = Vec::new();
         while let Some(p) = sh.next_probe() {
             let class = if p.tie.band_kg_s == opt.tie_kg_s && p.tie.soc == soc0 {

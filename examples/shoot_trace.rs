@@ -26,13 +26,7 @@ fn main() {
         let steps = table.steps.len();
         let soc0 = v.battery.soc_initial;
         let guess = pmp_lambda_guess(&v, soc0);
-        let mut sh = Shooter::new(
-            guess,
-            soc0,
-            opt.soc_tolerance,
-            opt.max_iterations,
-            opt.tie_kg_s,
-        );
+        let mut sh = Shooter::with_params(guess, soc0, &opt);
         let mut line = format!("d{i} guess {guess:.4}:");
         while let Some(p) = sh.next_probe() {
             let m = pmp_march(

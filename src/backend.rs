@@ -743,13 +743,7 @@ struct PoolSlot {
 impl PoolSlot {
     fn new(design: usize, vehicle: Vehicle, gpu: DesignGpu, opt: &OptimalParams) -> PoolSlot {
         let soc0 = vehicle.battery.soc_initial;
-        let shooter = Shooter::new(
-            pmp_lambda_guess(&vehicle, soc0),
-            soc0,
-            opt.soc_tolerance,
-            opt.max_iterations,
-            opt.tie_kg_s,
-        );
+        let shooter = Shooter::with_params(pmp_lambda_guess(&vehicle, soc0), soc0, opt);
         PoolSlot {
             design,
             vehicle,

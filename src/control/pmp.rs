@@ -317,13 +317,7 @@ pub fn pmp_shoot(
     soc0: f64,
     soc_target: f64,
 ) -> Shot {
-    let mut sh = Shooter::new(
-        pmp_lambda_guess(v, soc0),
-        soc_target,
-        opt.soc_tolerance,
-        opt.max_iterations,
-        opt.tie_kg_s,
-    );
+    let mut sh = Shooter::with_params(pmp_lambda_guess(v, soc0), soc_target, opt);
     while let Some(p) = sh.next_probe() {
         let m = pmp_march(
             v,

@@ -70,8 +70,6 @@ enum Phase {
         lo: f64,
         hi: f64,
         stage: TieStage,
-        /// f of the plain probe at λ*, at the tie SOC the target.
-        f_star: f64,
         /// In the bands narrower than [`TIE_FIRST_BAND_KG_S`], tried once the wider ones fail.
         narrow: bool,
         /// f as marched at the bracket's two ends, and how many of this band's bisections in a
@@ -151,7 +149,29 @@ pub const SLOPE: f64 = 0.7;
 /// probes).
 pub const SLOPE_DOWN: f64 = 3.0;
 
+/// f of the plain probe at λ*, at the tie SOC the target: of f at the bracket's two ends
+/// (`ends`), the one nearer the root (λ* is that end).
+fn f_star(ends: (f64, f64)) -> f64 {
+    if ends.0.abs() < ends.1.abs() {
+        ends.0
+    } else {
+        ends.1
+    }
+}
+
 impl Shooter {
+    /// A shooting toward `target` starting from `guess` (see `pmp_lambda_guess`), with the
+    /// tolerance, iteration limit and tie band of `opt`.
+    pub fn with_params(guess: f64, target: f64, opt: &super::OptimalParams) -> Shooter {
+        Shooter::new(
+            guess,
+            target,
+            opt.soc_tolerance,
+            opt.max_iterations,
+            opt.tie_kg_s,
+        )
+    }
+
     /// A shooting toward `target` starting from `guess` (see `pmp_lambda_guess`).
     pub fn new(guess: f64, target: f64, tol: f64, max_iterations: u32, tie_band: f64) -> Shooter {
         Shooter {
@@ -182,26 +202,22 @@ impl Shooter {
     }
 
     /// The tie phase at `band`, from its first probe (the tie SOC at the target), or from the
-    /// extreme in the plain band, where the plain probe at λ* gave f at the target (`f_star`)
-    /// already.
-    #[allow(clippy::too_many_arguments)]
+    /// extreme in the plain band, where the plain probe at λ* gave f at the target already (f at
+    /// the bracket's end nearer the root, `ends`: f at lo and hi).
     fn tie_band_start(
         &self,
         lambda_star: f64,
         band: f64,
-        lo: f64,
-        hi: f64,
-        f_star: f64,
+        (lo, hi): (f64, f64),
         narrow: bool,
         ends: (f64, f64),
     ) -> Phase {
         let stage = if band == self.tie_band {
-            TieStage::Extreme(f_star > 0.0)
+            TieStage::Extreme(f_star(ends) > 0.0)
         } else {
             TieStage::Mid
         };
         Phase::Tie {
-            f_star,
             narrow,
             lambda_star,
             band,
@@ -243,13 +259,9 @@ impl Shooter {
                     return None;
                 }
                 if (hi - lo).abs() <= JUMP_WIDTH * self.scale {
-                    let (lambda_star, f_star) = if raw.0.abs() < raw.1.abs() {
-                        (lo, raw.0)
-                    } else {
-                        (hi, raw.1)
-                    };
+                    let lambda_star = if raw.0.abs() < raw.1.abs() { lo } else { hi };
                     let band = self.tie_band.max(TIE_FIRST_BAND_KG_S);
-                    self.phase = self.tie_band_start(lambda_star, band, lo, hi, f_star, false, raw);
+                    self.phase = self.tie_band_start(lambda_star, band, (lo, hi), false, raw);
                     return self.next_probe();
                 }
                 let n = n + 1;
@@ -280,7 +292,6 @@ impl Shooter {
                 lo,
                 hi,
                 stage,
-                f_star,
                 narrow,
                 ends,
                 stalled,
@@ -296,14 +307,13 @@ impl Shooter {
                     return None;
                 }
                 if wide_done {
-                    self.phase =
-                        self.tie_band_start(lambda_star, plain, lo, hi, f_star, true, ends);
+                    self.phase = self.tie_band_start(lambda_star, plain, (lo, hi), true, ends);
                     return self.next_probe();
                 }
                 if count >= TIE_STEPS_PER_BAND || t_hi - t_lo <= 1e-9 || stalled >= TIE_STALL_STEPS
                 {
                     let next =
-                        self.tie_band_start(lambda_star, band * 10.0, lo, hi, f_star, narrow, ends);
+                        self.tie_band_start(lambda_star, band * 10.0, (lo, hi), narrow, ends);
                     self.phase = next;
                     return self.next_probe();
                 }
@@ -457,7 +467,6 @@ impl Shooter {
                 lo,
                 hi,
                 stage,
-                f_star,
                 narrow,
                 ends,
                 mut stalled,
@@ -506,7 +515,6 @@ impl Shooter {
                     lo,
                     hi,
                     stage,
-                    f_star,
                     narrow,
                     ends,
                     stalled,

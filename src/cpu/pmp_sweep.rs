@@ -396,8 +396,9 @@ pub fn pmp_sweep_probe(
         if used + pmp_step_loops(n as u32, true, lanes) > params.loop_budget {
             break;
         }
+        let rounds = n.div_ceil(nl) as u64;
         counts.visits[kind] += 1;
-        counts.rounds[kind] += n.div_ceil(nl) as u64;
+        counts.rounds[kind] += rounds;
         if kind == 0 {
             if n_strict == 0 {
                 counts.no_front += 1;
@@ -452,7 +453,7 @@ pub fn pmp_sweep_probe(
         };
         let ties = h2 <= w.band;
         if ties {
-            counts.tie_rounds[kind] += n.div_ceil(nl) as u64;
+            counts.tie_rounds[kind] += rounds;
         }
         used += pmp_step_loops(n as u32, ties, lanes);
         if ties {
