@@ -202,14 +202,16 @@ fn pmp_hull_use(d: DesignGpu, soc: f32, lambda: f32, u: f32, r: f32, dt: f32, lo
 
 // The least two H over a subgroup's lanes, each holding the least two of its entries (lane
 // l: entries l, l + lanes, …): the least H, the least index it is found at (as one scan in
-// order finds it), and the second least of all.
-fn pmp_least2_reduce(l: PmpLeast2, lane: u32) -> PmpLeast2 {
+// order finds it), and the second least of all. Three reductions: llvmpipe runs each as a
+// loop over the lanes, ~4 % of the march apiece (examples/march_ab), where finding the lane
+// of the least by a reduction of its own and folding the seconds apart took five.
+fn pmp_least2_reduce(l: PmpLeast2) -> PmpLeast2 {
     let h = subgroupMin(l.h);
     let arg = subgroupMin(select(0xffffffffu, l.arg, l.h == h));
-    // The second least is another lane's least or any lane's second.
-    let first = subgroupMin(select(0xffffffffu, lane, l.h == h));
-    let other = select(l.h, INF, lane == first);
-    return PmpLeast2(h, min(subgroupMin(l.h2), subgroupMin(other)), arg);
+    // The second least is another lane's least or the second of the lane that holds the
+    // least's entry (its own least is that entry; a lane's least is at most its second, and
+    // a lane whose least is still the initial entry 0 but INF has both INF).
+    return PmpLeast2(h, subgroupMin(select(l.h, l.h2, l.arg == arg)), arg);
 }
 
 // Pass 2 over a subgroup's lanes: the tied entry moving SOC furthest toward the tie SOC, the
@@ -324,10 +326,10 @@ fn main(
         for (var s = lane; s < n; s += lanes) {
             a = pmp_least_fold(a, d, pmp_table(pmp_entry(at, s, n1, gap)), s, u, r, soc, lambda, dt);
         }
-        var least = pmp_least2_reduce(a.win, lane);
+        var least = pmp_least2_reduce(a.win);
         let use_window = least.h < INF;
         if !use_window {
-            least = pmp_least2_reduce(a.any, lane);
+            least = pmp_least2_reduce(a.any);
         }
         let h_min = least.h;
         let h2 = least.h2;

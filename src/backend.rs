@@ -658,7 +658,7 @@ impl GpuSweep {
     /// more for steps where every admissible candidate is searched, and more if a probe is
     /// still behind. Also returns the dispatches made.
     #[allow(clippy::too_many_arguments)]
-    fn run_probes(
+    pub fn run_probes(
         &self,
         designs_buf: &wgpu::Buffer,
         table: &TexelTable,

@@ -96,19 +96,15 @@ fn pmp_least2_reduce(lanes: &[PmpLeast2]) -> PmpLeast2 {
         .map(|l| l.arg)
         .min()
         .unwrap_or(usize::MAX);
-    // The second least is another lane's least or any lane's second.
-    let first = lanes.iter().position(|l| l.h == h);
-    let other = lanes
+    // The second least is another lane's least or the second of the lane that holds the
+    // least's entry (its own least is that entry; a lane's least is at most its second, and
+    // a lane whose least is still the initial entry 0 but INF has both INF): one reduction
+    // more, as in the kernel.
+    let h2 = lanes
         .iter()
-        .enumerate()
-        .map(|(i, l)| if Some(i) == first { f32::INFINITY } else { l.h })
+        .map(|l| if l.arg == arg { l.h2 } else { l.h })
         .fold(f32::INFINITY, f32::min);
-    let h2 = lanes.iter().map(|l| l.h2).fold(f32::INFINITY, f32::min);
-    PmpLeast2 {
-        h,
-        h2: h2.min(other),
-        arg,
-    }
+    PmpLeast2 { h, h2, arg }
 }
 
 /// What pass 1 keeps: the least two H within the window and over all.
