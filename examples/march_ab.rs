@@ -14,18 +14,10 @@ use hevx::control::pmp::pmp_lambda_guess;
 use hevx::control::OptimalParams;
 use hevx::cpu::candidate_table::{candidate_hull_area, candidate_march_info, candidate_table};
 use hevx::gpu::kernel::{storage_buffer, TexelTable};
-use hevx::layout::{candidate_slots, DesignGpu, ProbeGpu, ProbeStateGpu, StepGpu, SHARED_WGSL};
+use hevx::layout::{
+    candidate_slots, kernel_source_in, DesignGpu, ProbeGpu, ProbeStateGpu, StepGpu,
+};
 use hevx::model::Vehicle;
-
-fn source(dir: &str) -> String {
-    let read = |p: &str| {
-        let path = format!("{dir}/{p}");
-        std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"))
-    };
-    let shared: Vec<String> = SHARED_WGSL.iter().map(|(n, _)| read(n)).collect();
-    let shared: Vec<&str> = shared.iter().map(|s| s.as_str()).collect();
-    hevx::gpu::assemble(&shared, &read("pmp_sweep.wgsl"))
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -88,7 +80,9 @@ fn main() {
     let m = TexelTable::upload(&ctx, "march info", rgba, &march).unwrap();
     let sweeps: Vec<GpuSweep> = args[1..3]
         .iter()
-        .map(|dir| GpuSweep::with_march_source(ctx.clone(), &source(dir)).unwrap())
+        .map(|dir| {
+            GpuSweep::with_march_source(ctx.clone(), &kernel_source_in(dir, "pmp_sweep")).unwrap()
+        })
         .collect();
     let mut times = [Vec::new(), Vec::new()];
     let mut states = [Vec::new(), Vec::new()];

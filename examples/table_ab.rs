@@ -17,20 +17,10 @@ use hevx::gpu::kernel::{
     TexelTable,
 };
 use hevx::layout::{
-    candidate_slots, step_entries, DesignGpu, StepGpu, SweepParamsGpu, HULL_SLOT, MARCH_INFO_WORDS,
-    SHARED_WGSL,
+    candidate_slots, kernel_source_in, step_entries, DesignGpu, StepGpu, SweepParamsGpu, HULL_SLOT,
+    MARCH_INFO_WORDS,
 };
 use hevx::model::Vehicle;
-
-fn source(dir: &str) -> String {
-    let read = |p: &str| {
-        let path = format!("{dir}/{p}");
-        std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {path}: {e}"))
-    };
-    let shared: Vec<String> = SHARED_WGSL.iter().map(|(n, _)| read(n)).collect();
-    let shared: Vec<&str> = shared.iter().map(|s| s.as_str()).collect();
-    hevx::gpu::assemble(&shared, &read("candidate_table.wgsl"))
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -87,7 +77,7 @@ fn main() {
     let kernels: Vec<ComputeKernel> = args[1..3]
         .iter()
         .map(|dir| {
-            let wgsl = source(dir);
+            let wgsl = kernel_source_in(dir, "candidate_table");
             ComputeKernel::new(&ctx, "candidate_table", &wgsl, "main", TABLE_BINDINGS).unwrap()
         })
         .collect();

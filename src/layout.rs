@@ -393,17 +393,24 @@ pub fn kernel_source(name: &str) -> String {
     // Shader development: HEVX_KERNEL_DIR names a directory laid out as `shaders/` to read
     // every kernel from instead of the built-in copies (no rebuild to try a change).
     if let Ok(dir) = std::env::var("HEVX_KERNEL_DIR") {
-        let read = |p: &str| {
-            let path = format!("{dir}/{p}");
-            std::fs::read_to_string(&path)
-                .unwrap_or_else(|e| panic!("HEVX_KERNEL_DIR: cannot read {path}: {e}"))
-        };
-        let shared: Vec<String> = SHARED_WGSL.iter().map(|(n, _)| read(n)).collect();
-        let shared: Vec<&str> = shared.iter().map(|s| s.as_str()).collect();
-        return crate::gpu::assemble(&shared, &read(&format!("{name}.wgsl")));
+        return kernel_source_in(&dir, name);
     }
     let shared: Vec<&str> = SHARED_WGSL.iter().map(|(_, text)| *text).collect();
     crate::gpu::assemble(&shared, kernel)
+}
+
+/// [`kernel_source`] of kernel `name` read from folder `dir`, laid out as `shaders/` (for
+/// trying a changed copy of the kernels: `HEVX_KERNEL_DIR`, `examples/table_ab`); panics,
+/// naming the file, where one cannot be read.
+pub fn kernel_source_in(dir: &str, name: &str) -> String {
+    let read = |p: &str| {
+        let path = format!("{dir}/{p}");
+        std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("kernel folder {dir}: cannot read {path}: {e}"))
+    };
+    let shared: Vec<String> = SHARED_WGSL.iter().map(|(n, _)| read(n)).collect();
+    let shared: Vec<&str> = shared.iter().map(|s| s.as_str()).collect();
+    crate::gpu::assemble(&shared, &read(&format!("{name}.wgsl")))
 }
 
 /// Tie band, kg/s, a candidate front is built for: the front keeps every candidate within this
