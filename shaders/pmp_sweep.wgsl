@@ -203,8 +203,9 @@ fn pmp_hull_use(d: DesignGpu, soc: f32, lambda: f32, u: f32, r: f32, dt: f32, lo
 // The least two H over a subgroup's lanes, each holding the least two of its entries (lane
 // l: entries l, l + lanes, …): the least H, the least index it is found at (as one scan in
 // order finds it), and the second least of all. Three reductions: llvmpipe runs each as a
-// loop over the lanes, ~4 % of the march apiece (examples/march_ab), where finding the lane
-// of the least by a reduction of its own and folding the seconds apart took five.
+// loop over the lanes, and five (the lane of the least found by a reduction of its own, the
+// seconds and the others' leasts folded apart) took 4 % longer to march
+// (examples/kernel_ab march).
 fn pmp_least2_reduce(l: PmpLeast2) -> PmpLeast2 {
     let h = subgroupMin(l.h);
     let arg = subgroupMin(select(0xffffffffu, l.arg, l.h == h));

@@ -400,7 +400,7 @@ pub fn kernel_source(name: &str) -> String {
 }
 
 /// [`kernel_source`] of kernel `name` read from folder `dir`, laid out as `shaders/` (for
-/// trying a changed copy of the kernels: `HEVX_KERNEL_DIR`, `examples/table_ab`); panics,
+/// trying a changed copy of the kernels: `HEVX_KERNEL_DIR`, `examples/kernel_ab`); panics,
 /// naming the file, where one cannot be read.
 pub fn kernel_source_in(dir: &str, name: &str) -> String {
     let read = |p: &str| {

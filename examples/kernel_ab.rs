@@ -1,0 +1,252 @@
+//! Two versions of one kernel timed against each other in one process, on the adapter
+//! `WGPU_ADAPTER_NAME` / `WGPU_BACKEND` choose, dispatch by dispatch in turn, so that the
+//! machine's drift falls on both alike (on this 2-core VM two runs of one kernel stay within
+//! ~1–3 % of each other at 16–24 rounds, where `scripts/kernel-ab.sh` needs several whole
+//! benches for 5 %). Kernel folders A and B are laid out as `shaders/` (copy it, edit the copy).
+//!
+//! - `table`: the `candidate_table` kernel over a pool of random designs on a cycle's distinct
+//!   steps, with fronts and hull area as a sweep builds them, each kernel writing tables of its
+//!   own (so that what one leaves unwritten shows).
+//! - `march`: the `pmp_sweep` kernel over the twin's tables of random designs (with hull area,
+//!   uploaded once, as `GpuSweep::march_table` lays them out): four probes a design, at 0.96,
+//!   1 and 1.04 times the energy-equivalent guess and at the guess in the tie band 10⁻⁷ kg/s,
+//!   marched over the whole cycle.
+//!
+//! Prints each kernel's median seconds a round, the median (min, max) of B/A over the rounds,
+//! and how many outputs differ. The first round compiles and warms up, untimed. Measures;
+//! asserts nothing.
+//!
+//! `cargo run --release --example kernel_ab -- table|march A B [rounds=8] [designs=16] [cycle=udds]`
+
+use hevx::backend::{GpuSweep, TABLE_BINDINGS};
+use hevx::control::pmp::pmp_lambda_guess;
+use hevx::control::OptimalParams;
+use hevx::cpu::candidate_table::{candidate_hull_area, candidate_march_info, candidate_table};
+use hevx::gpu::kernel::{
+    output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, ComputeKernel,
+    TexelTable,
+};
+use hevx::gpu::GpuContext;
+use hevx::layout::{
+    candidate_slots, kernel_source_in, step_entries, DesignGpu, ProbeGpu, ProbeStateGpu, StepGpu,
+    SweepParamsGpu, HULL_SLOT, MARCH_INFO_WORDS,
+};
+use hevx::model::Vehicle;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let usage = "usage: kernel_ab table|march A B [rounds=8] [designs=16] [cycle=udds]";
+    if args.len() < 4 || !["table", "march"].contains(&args[1].as_str()) {
+        eprintln!("{usage}");
+        std::process::exit(2);
+    }
+    let dirs = [args[2].as_str(), args[3].as_str()];
+    let rounds: usize = args
+        .get(4)
+        .map_or(8, |s| s.parse().expect("rounds: a count"));
+    let n_designs: usize = args
+        .get(5)
+        .map_or(16, |s| s.parse().expect("designs: a count"));
+    let cycle_name = args.get(6).map_or("udds", |s| s.as_str());
+    let ctx = hevx::gpu::test_context().expect("an adapter");
+    let steps = hevx::cycle::resolve(cycle_name).expect("a cycle").steps();
+    let vehicles: Vec<Vehicle> = hevx::evaluate::random_designs(n_designs, 1, &Default::default())
+        .iter()
+        .map(Vehicle::new)
+        .collect();
+    let what = format!("{n_designs} designs on {cycle_name}");
+    if args[1] == "table" {
+        table(&ctx, dirs, rounds, &vehicles, &steps, &what);
+    } else {
+        march(&ctx, dirs, rounds, &vehicles, &steps, &what);
+    }
+}
+
+/// Runs `run(0)` and `run(1)` (kernel A and B) in turn for `rounds` timed rounds after one
+/// untimed: the seconds of each timed run, and the outputs of the untimed round.
+fn in_turn<T>(rounds: usize, mut run: impl FnMut(usize) -> T) -> ([Vec<f64>; 2], [T; 2]) {
+    let first = [run(0), run(1)];
+    let mut times = [Vec::new(), Vec::new()];
+    for _ in 0..rounds {
+        for (i, t) in times.iter_mut().enumerate() {
+            let t0 = std::time::Instant::now();
+            run(i);
+            t.push(t0.elapsed().as_secs_f64());
+        }
+    }
+    (times, first)
+}
+
+fn report(what: &str, unit: &str, times: &[Vec<f64>; 2]) {
+    let median = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let ratios: Vec<f64> = times[0].iter().zip(&times[1]).map(|(a, b)| b / a).collect();
+    println!(
+        "{what}: A {:.4} s, B {:.4} s {unit} (medians of {}); B/A in turn: median {:.4}, min {:.4}, max {:.4}",
+        median(&times[0]),
+        median(&times[1]),
+        ratios.len(),
+        median(&ratios),
+        ratios.iter().copied().fold(f64::INFINITY, f64::min),
+        ratios.iter().copied().fold(0.0, f64::max)
+    );
+}
+
+fn table(
+    ctx: &GpuContext,
+    dirs: [&str; 2],
+    rounds: usize,
+    vehicles: &[Vehicle],
+    steps: &[hevx::cycle::Step],
+    what: &str,
+) {
+    let opt = OptimalParams::default();
+    let (gs, table_steps) = StepGpu::table_order(steps);
+    let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
+    let n_slots = candidate_slots(opt.ratios, opt.torques);
+    let n = gd.len() * gs.len();
+    let regions = n * step_entries(n_slots) as usize;
+    let entries = regions + n * HULL_SLOT as usize;
+    let wg = workgroups_for(ctx, (gd.len() * table_steps) as u32, 64).unwrap();
+    let params = SweepParamsGpu {
+        n_steps: gs.len() as u32,
+        n_ratios: opt.ratios,
+        n_torques: opt.torques,
+        n_slots,
+        n_designs: gd.len() as u32,
+        row_stride: wg[0] * 64,
+        step_end: gs.len() as u32,
+        front_capacity: hevx::layout::FRONT_CAPACITY,
+        build_front: 1,
+        hull_base: regions as u32,
+        table_steps: table_steps as u32,
+        ..bytemuck::Zeroable::zeroed()
+    };
+    let pb = uniform_buffer(ctx, "p", &params);
+    let db = storage_buffer(ctx, "d", &gd);
+    let sb = storage_buffer(ctx, "s", &gs);
+    let march_texels = (n * MARCH_INFO_WORDS / 4) as u64;
+    let targets: Vec<_> = (0..2)
+        .map(|_| {
+            let tt = TexelTable::new(ctx, "t", wgpu::TextureFormat::Rg32Float, entries as u64);
+            let mt = TexelTable::new(ctx, "m", wgpu::TextureFormat::Rgba32Float, march_texels);
+            (
+                tt.unwrap(),
+                output_buffer(ctx, "i", n as u64 * 16),
+                mt.unwrap(),
+            )
+        })
+        .collect();
+    let kernels: Vec<ComputeKernel> = dirs
+        .iter()
+        .map(|dir| {
+            let wgsl = kernel_source_in(dir, "candidate_table");
+            ComputeKernel::new(ctx, "candidate_table", &wgsl, "main", TABLE_BINDINGS).unwrap()
+        })
+        .collect();
+    let (times, [a, b]) = in_turn(rounds, |i| {
+        let (tt, ib, mt) = &targets[i];
+        let bound = [
+            (&pb).into(),
+            (&db).into(),
+            (&sb).into(),
+            tt.into(),
+            ib.into(),
+            mt.into(),
+        ];
+        kernels[i]
+            .dispatch_repeated_bound(ctx, &bound, wg, 1)
+            .unwrap();
+        read_buffer::<[f32; 4]>(ctx, ib, n).unwrap()
+    });
+    let what = format!("{what}, {table_steps} distinct steps");
+    report(&what, "a dispatch", &times);
+    let read = |i: usize| -> Vec<[f32; 2]> { targets[i].0.read(ctx, entries as u64).unwrap() };
+    let (ta, tb) = (read(0), read(1));
+    println!(
+        "entries differing: {} of {}; step infos differing: {} of {}",
+        ta.iter().zip(&tb).filter(|(x, y)| x != y).count(),
+        ta.len(),
+        a.iter().zip(&b).filter(|(x, y)| x != y).count(),
+        a.len()
+    );
+}
+
+fn march(
+    ctx: &GpuContext,
+    dirs: [&str; 2],
+    rounds: usize,
+    vehicles: &[Vehicle],
+    steps: &[hevx::cycle::Step],
+    what: &str,
+) {
+    let opt = OptimalParams::default();
+    let n_steps = steps.len();
+    let gs = StepGpu::cycle_steps(steps);
+    let n_slots = candidate_slots(opt.ratios, opt.torques);
+    let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
+    let (mut table, mut info) = (Vec::new(), Vec::new());
+    for v in vehicles {
+        let (t, i) = candidate_table(v, steps, opt.ratios, opt.torques, true);
+        table.extend(t);
+        info.extend(i);
+    }
+    let march = candidate_march_info(&gs, &table, &info, n_slots as usize);
+    let hull_base = table.len() as u32;
+    let hulls = candidate_hull_area(&table, &info, n_slots as usize);
+    table.extend(hulls);
+    let mut probes = Vec::new();
+    for (di, v) in vehicles.iter().enumerate() {
+        let guess = pmp_lambda_guess(v, v.battery.soc_initial) as f32;
+        for (f, band) in [(0.96, 1e-9), (1.0, 1e-9), (1.04, 1e-9), (1.0, 1e-7)] {
+            probes.push(ProbeGpu {
+                design: di as u32,
+                lambda0: guess * f,
+                tie_soc: v.battery.soc_initial as f32,
+                tie_band_kg_s: band,
+            });
+        }
+    }
+    let mut front = vec![0u32; n_steps];
+    for p in &probes {
+        let rows = &info[p.design as usize * n_steps..][..n_steps];
+        for (f, x) in front.iter_mut().zip(rows) {
+            *f = (*f).max(x[2] as u32);
+        }
+    }
+    let start: Vec<ProbeStateGpu> = probes
+        .iter()
+        .map(|p| ProbeStateGpu::start(gd[p.design as usize].bat_soc_initial, p.lambda0))
+        .collect();
+    let d = storage_buffer(ctx, "designs", &gd);
+    let rg = wgpu::TextureFormat::Rg32Float;
+    let t = TexelTable::upload(ctx, "table", rg, &table).unwrap();
+    let rgba = wgpu::TextureFormat::Rgba32Float;
+    let m = TexelTable::upload(ctx, "march info", rgba, &march).unwrap();
+    let sweeps: Vec<GpuSweep> = dirs
+        .iter()
+        .map(|dir| {
+            let wgsl = kernel_source_in(dir, "pmp_sweep");
+            GpuSweep::with_march_source(ctx.clone(), &wgsl).unwrap()
+        })
+        .collect();
+    let (times, [a, b]) = in_turn(rounds, |i| {
+        let run = sweeps[i].run_probes(
+            &d, &t, &m, &probes, &start, &front, &opt, n_slots, hull_base,
+        );
+        run.unwrap().0
+    });
+    report(
+        &format!("{what}, {} probes", probes.len()),
+        "a round",
+        &times,
+    );
+    println!(
+        "final states differing: {} of {}",
+        a.iter().zip(&b).filter(|(x, y)| x != y).count(),
+        a.len()
+    );
+}
