@@ -54,12 +54,30 @@ fn main() {
         .iter()
         .map(Vehicle::new)
         .collect();
-    let what = format!("{n_designs} designs on {cycle_name}");
+    let ab = Ab {
+        ctx: &ctx,
+        dirs,
+        rounds,
+        vehicles: &vehicles,
+        steps: &steps,
+        what: format!("{n_designs} designs on {cycle_name}"),
+    };
     if args[1] == "table" {
-        table(&ctx, dirs, rounds, &vehicles, &steps, &what);
+        table(&ab);
     } else {
-        march(&ctx, dirs, rounds, &vehicles, &steps, &what);
+        march(&ab);
     }
+}
+
+/// What both comparisons take: the device, the kernel folders A and B, the timed rounds, the
+/// designs and the cycle's steps, and how to name them.
+struct Ab<'a> {
+    ctx: &'a GpuContext,
+    dirs: [&'a str; 2],
+    rounds: usize,
+    vehicles: &'a [Vehicle],
+    steps: &'a [hevx::cycle::Step],
+    what: String,
 }
 
 /// Runs `run(0)` and `run(1)` (kernel A and B) in turn for `rounds` timed rounds after one
@@ -95,14 +113,8 @@ fn report(what: &str, unit: &str, times: &[Vec<f64>; 2]) {
     );
 }
 
-fn table(
-    ctx: &GpuContext,
-    dirs: [&str; 2],
-    rounds: usize,
-    vehicles: &[Vehicle],
-    steps: &[hevx::cycle::Step],
-    what: &str,
-) {
+fn table(ab: &Ab) {
+    let (ctx, dirs, rounds, vehicles, steps) = (ab.ctx, ab.dirs, ab.rounds, ab.vehicles, ab.steps);
     let opt = OptimalParams::default();
     let (gs, table_steps) = StepGpu::table_order(steps);
     let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
@@ -162,7 +174,7 @@ fn table(
             .unwrap();
         read_buffer::<[f32; 4]>(ctx, ib, n).unwrap()
     });
-    let what = format!("{what}, {table_steps} distinct steps");
+    let what = format!("{}, {table_steps} distinct steps", ab.what);
     report(&what, "a dispatch", &times);
     let read = |i: usize| -> Vec<[f32; 2]> { targets[i].0.read(ctx, entries as u64).unwrap() };
     let (ta, tb) = (read(0), read(1));
@@ -175,14 +187,8 @@ fn table(
     );
 }
 
-fn march(
-    ctx: &GpuContext,
-    dirs: [&str; 2],
-    rounds: usize,
-    vehicles: &[Vehicle],
-    steps: &[hevx::cycle::Step],
-    what: &str,
-) {
+fn march(ab: &Ab) {
+    let (ctx, dirs, rounds, vehicles, steps) = (ab.ctx, ab.dirs, ab.rounds, ab.vehicles, ab.steps);
     let opt = OptimalParams::default();
     let n_steps = steps.len();
     let gs = StepGpu::cycle_steps(steps);
@@ -240,7 +246,7 @@ fn march(
         run.unwrap().0
     });
     report(
-        &format!("{what}, {} probes", probes.len()),
+        &format!("{}, {} probes", ab.what, probes.len()),
         "a round",
         &times,
     );
