@@ -34,12 +34,14 @@ struct SocRate {
     ok: bool,
 }
 
+// (−I/Q with I = 2P/(U + √(U² − 4RP)), in one division: two took 4 % longer to march on
+// llvmpipe, examples/kernel_ab march.)
 fn pmp_soc_rate(u: f32, r: f32, q: f32, p: f32) -> SocRate {
     let disc = u * u - 4.0 * r * p;
     if disc < 0.0 {
         return SocRate(0.0, false);
     }
-    return SocRate(-(2.0 * p / (u + sqrt(disc))) / q, true);
+    return SocRate(-(2.0 * p) / ((u + sqrt(disc)) * q), true);
 }
 
 fn pmp_costate_rate(d: DesignGpu, soc: f32, lambda: f32, p: f32) -> f32 {

@@ -623,7 +623,7 @@ mod tests {
                 }
                 let q = 1e5f32;
                 // μ = −λ/(U·Q) about the slope of fuel against power.
-                let rate = |p: f32| -(2.0 * p / (u + (u * u - 4.0 * r * p).sqrt())) / q;
+                let rate = |p: f32| crate::cpu::pmp_sweep::pmp_soc_rate(u, r, q, p).unwrap();
                 let mut lambda = -(rng.next_f64() as f32) * 1.5e-7 * u * q;
                 if n1 > 1 && rng.next_f64() < 0.5 {
                     // Or where two neighbours of the staircase tie (and what lies in line).

@@ -35,10 +35,11 @@ fn battery_current_dsoc(d: &DesignGpu, soc: f32, p: f32) -> f32 {
     -(i * d.bat_ocv_slope_v + i * i * d.bat_resistance_slope_ohm) / root
 }
 
-/// dSOC/dt for terminal power `p` at (U, R), or None beyond the voltage limit.
-fn pmp_soc_rate(u: f32, r: f32, q: f32, p: f32) -> Option<f32> {
+/// dSOC/dt for terminal power `p` at (U, R), or None beyond the voltage limit (−I/Q in one
+/// division, as the kernel).
+pub fn pmp_soc_rate(u: f32, r: f32, q: f32, p: f32) -> Option<f32> {
     let disc = u * u - 4.0 * r * p;
-    (disc >= 0.0).then(|| -(2.0 * p / (u + disc.sqrt())) / q)
+    (disc >= 0.0).then(|| -(2.0 * p) / ((u + disc.sqrt()) * q))
 }
 
 fn pmp_costate_rate(params: &SweepParamsGpu, d: &DesignGpu, soc: f32, lambda: f32, p: f32) -> f32 {
