@@ -124,18 +124,11 @@ fn table(ab: &Ab) {
     let entries = regions + n * HULL_SLOT as usize;
     let wg = workgroups_for(ctx, (gd.len() * table_steps) as u32, 64).unwrap();
     let params = SweepParamsGpu {
-        n_steps: gs.len() as u32,
-        n_ratios: opt.ratios,
-        n_torques: opt.torques,
-        n_slots,
         n_designs: gd.len() as u32,
         row_stride: wg[0] * 64,
-        step_end: gs.len() as u32,
-        front_capacity: hevx::layout::FRONT_CAPACITY,
-        build_front: 1,
         hull_base: regions as u32,
         table_steps: table_steps as u32,
-        ..bytemuck::Zeroable::zeroed()
+        ..SweepParamsGpu::for_cycle(gs.len(), &opt, 0)
     };
     let pb = uniform_buffer(ctx, "p", &params);
     let db = storage_buffer(ctx, "d", &gd);

@@ -50,18 +50,8 @@ fn main() {
         let (table, info) = candidate_table(&v, &steps, opt.ratios, opt.torques, true);
         let march = candidate_march_info(&gs, &table, &info, n_slots as usize);
         let params = SweepParamsGpu {
-            n_steps: steps.len() as u32,
-            n_ratios: opt.ratios,
-            n_torques: opt.torques,
-            n_slots,
-            n_designs: 1,
             n_probes: 1,
-            loop_budget: hevx::layout::march_loop_budget(1),
-            gamma_high_kg_s: opt.gamma_high_kg_s as f32,
-            gamma_low_kg_s: opt.gamma_low_kg_s as f32,
-            step_end: steps.len() as u32,
-            front_capacity: hevx::layout::FRONT_CAPACITY,
-            ..bytemuck::Zeroable::zeroed()
+            ..SweepParamsGpu::for_cycle(steps.len(), &opt, hevx::layout::march_loop_budget(1))
         };
         let soc0 = v.battery.soc_initial;
         let guess = pmp_lambda_guess(&v, soc0);

@@ -24,7 +24,7 @@ use crate::gpu::kernel::{
 };
 use crate::layout::{
     candidate_slots, kernel_source, march_loop_budget, march_segments, step_entries, DesignGpu,
-    ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu, FRONT_CAPACITY, HULL_SLOT, MARCH_INFO_WORDS,
+    ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu, HULL_SLOT, MARCH_INFO_WORDS,
 };
 use crate::model::Vehicle;
 use crate::sim::UNMET_TOL_NM;
@@ -431,7 +431,8 @@ impl GpuSweep {
                             build_front: 1,
                             hull_base: hull_base_u32,
                             table_steps: table_steps as u32,
-                            ..self.params(n_steps, opt, n_slots, 1, 0, table_wg[0] * WORKGROUP)
+                            row_stride: table_wg[0] * WORKGROUP,
+                            ..SweepParamsGpu::for_cycle(n_steps, opt, self.loop_budget())
                         };
                         uniform_buffer(ctx, "table params", &p)
                     })
@@ -572,35 +573,6 @@ impl GpuSweep {
             .collect())
     }
 
-    fn params(
-        &self,
-        n_steps: usize,
-        opt: &OptimalParams,
-        n_slots: u32,
-        n_designs: usize,
-        n_probes: usize,
-        row_stride: u32,
-    ) -> SweepParamsGpu {
-        SweepParamsGpu {
-            n_steps: n_steps as u32,
-            n_ratios: opt.ratios,
-            n_torques: opt.torques,
-            n_slots,
-            n_designs: n_designs as u32,
-            n_probes: n_probes as u32,
-            row_stride,
-            loop_budget: self.loop_budget(),
-            gamma_high_kg_s: opt.gamma_high_kg_s as f32,
-            gamma_low_kg_s: opt.gamma_low_kg_s as f32,
-            step_end: n_steps as u32,
-            design_begin: 0,
-            build_front: 1,
-            front_capacity: FRONT_CAPACITY,
-            hull_base: 0,
-            table_steps: n_steps as u32,
-        }
-    }
-
     /// Marches `probes` over a given candidate table and its step info (uploaded), as a sweep
     /// would: for testing the kernel against its twin.
     pub fn march_table(
@@ -687,7 +659,9 @@ impl GpuSweep {
         let states_buf = storage_buffer(ctx, "probe states", start);
         let p = SweepParamsGpu {
             hull_base,
-            ..self.params(n_steps, opt, n_slots, 0, probes.len(), wg[0])
+            n_probes: probes.len() as u32,
+            row_stride: wg[0],
+            ..SweepParamsGpu::for_cycle(n_steps, opt, self.loop_budget())
         };
         let params_buf = uniform_buffer(ctx, "sweep params", &p);
         let set: Vec<Bound> = vec![

@@ -276,6 +276,37 @@ pub struct SweepParamsGpu {
     pub table_steps: u32,
 }
 
+impl SweepParamsGpu {
+    /// What every dispatch over a cycle of `n_steps` steps shares: the grid and co-state
+    /// penalties of `opt`, `loop_budget` a probe, every step tabulated (fronts built) and
+    /// marched to the end; one design from the first, no probes, no hull area, no row stride.
+    /// Callers set what their dispatch needs on top.
+    pub fn for_cycle(
+        n_steps: usize,
+        opt: &crate::control::OptimalParams,
+        loop_budget: u32,
+    ) -> SweepParamsGpu {
+        SweepParamsGpu {
+            n_steps: n_steps as u32,
+            n_ratios: opt.ratios,
+            n_torques: opt.torques,
+            n_slots: candidate_slots(opt.ratios, opt.torques),
+            n_designs: 1,
+            n_probes: 0,
+            row_stride: 0,
+            loop_budget,
+            gamma_high_kg_s: opt.gamma_high_kg_s as f32,
+            gamma_low_kg_s: opt.gamma_low_kg_s as f32,
+            step_end: n_steps as u32,
+            design_begin: 0,
+            build_front: 1,
+            front_capacity: FRONT_CAPACITY,
+            hull_base: 0,
+            table_steps: n_steps as u32,
+        }
+    }
+}
+
 /// One co-state probe. Mirrors `ProbeGpu` in `shaders/shared/layout.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]

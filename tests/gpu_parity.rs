@@ -66,18 +66,12 @@ fn device_table_of(
     let entries = regions + if hull_area { n * HULL_SLOT as usize } else { 0 };
     let wg = workgroups_for(ctx, (gd.len() * table_steps) as u32, 64).unwrap();
     let params = SweepParamsGpu {
-        n_steps: gs.len() as u32,
-        n_ratios: opt.ratios,
-        n_torques: opt.torques,
-        n_slots,
         n_designs: gd.len() as u32,
         row_stride: wg[0] * 64,
-        step_end: gs.len() as u32,
-        front_capacity: hevx::layout::FRONT_CAPACITY,
         build_front: u32::from(build_front),
         hull_base: if hull_area { regions as u32 } else { 0 },
         table_steps: table_steps as u32,
-        ..bytemuck::Zeroable::zeroed()
+        ..SweepParamsGpu::for_cycle(gs.len(), opt, 0)
     };
     let k = ComputeKernel::new(
         ctx,
@@ -404,18 +398,9 @@ fn march_matches_the_twin(g: &GpuSweep) {
         .march_table(&gd, &gs, &table, &info, &probes, &opt)
         .unwrap();
     let params = SweepParamsGpu {
-        n_steps: steps.len() as u32,
-        n_ratios: opt.ratios,
-        n_torques: opt.torques,
-        n_slots,
         n_designs: gd.len() as u32,
         n_probes: probes.len() as u32,
-        loop_budget: g.loop_budget(),
-        gamma_high_kg_s: opt.gamma_high_kg_s as f32,
-        gamma_low_kg_s: opt.gamma_low_kg_s as f32,
-        step_end: steps.len() as u32,
-        front_capacity: hevx::layout::FRONT_CAPACITY,
-        ..bytemuck::Zeroable::zeroed()
+        ..SweepParamsGpu::for_cycle(steps.len(), &opt, g.loop_budget())
     };
     let lanes = g.lanes().0;
     let march =

@@ -694,19 +694,8 @@ mod tests {
                 .fold((0.0, 0.0), |(a, f), i| (a + i[1], f + i[2]));
             assert!(sum_front * 3.0 < sum_adm, "{sum_front} of {sum_adm}");
             let params = SweepParamsGpu {
-                n_steps: steps.len() as u32,
-                n_ratios: opt.ratios,
-                n_torques: opt.torques,
-                n_slots: n_slots as u32,
-                n_designs: 1,
                 n_probes: 1,
-                row_stride: 0,
-                loop_budget: crate::layout::march_loop_budget(1),
-                gamma_high_kg_s: opt.gamma_high_kg_s as f32,
-                gamma_low_kg_s: opt.gamma_low_kg_s as f32,
-                step_end: steps.len() as u32,
-                front_capacity: crate::layout::FRONT_CAPACITY,
-                ..bytemuck::Zeroable::zeroed()
+                ..SweepParamsGpu::for_cycle(steps.len(), &opt, crate::layout::march_loop_budget(1))
             };
             let designs = [DesignGpu::from_vehicle(&v)];
             // At λ0 = −0.7 SOC rides its ceiling, where the window shuts out the front's
