@@ -72,6 +72,9 @@ pub struct GpuSweep {
     stats: std::sync::Mutex<SweepStats>,
     /// The device pool's buffers and textures, kept from one cycle's evaluation to the next.
     pool: std::sync::Mutex<Option<PoolResources>>,
+    /// Whether the adapter ends a shader's loops early (llvmpipe up to Mesa 22.3; asked once,
+    /// [`crate::gpu::loop_limit`]): the march's loop budget is then [`march_loop_budget`].
+    loops_end_early: bool,
 }
 
 /// The buffers and textures of the device pool ([`GpuSweep::evaluate`]): the designs, the
@@ -226,6 +229,7 @@ impl GpuSweep {
             ],
         )
         .map_err(gpu_err)?;
+        let loops_end_early = crate::gpu::loop_limit::loops_end_early(&ctx).map_err(gpu_err)?;
         Ok(GpuSweep {
             ctx,
             table_kernel,
@@ -233,6 +237,7 @@ impl GpuSweep {
             max_batch: MAX_BATCH,
             stats: std::sync::Mutex::new(SweepStats::default()),
             pool: std::sync::Mutex::new(None),
+            loops_end_early,
         })
     }
 
@@ -241,15 +246,30 @@ impl GpuSweep {
         GpuSweep::new(gpu_context(choice).map_err(gpu_err)?)
     }
 
-    /// Loop iterations a probe may run in one dispatch of `pmp_sweep`: on a software adapter
-    /// llvmpipe's limit shared by a workgroup's SIMD vectors ([`march_loop_budget`]; a vector
-    /// is a subgroup); on a GPU, enough for a long cycle in one dispatch.
+    /// Loop iterations a probe may run in one dispatch of `pmp_sweep`: where the adapter ends
+    /// loops early (llvmpipe up to Mesa 22.3), that limit shared by a workgroup's SIMD vectors
+    /// ([`march_loop_budget`]; a vector is a subgroup); elsewhere (a GPU, Mesa 25.0's
+    /// llvmpipe), enough for a long cycle in one dispatch.
     pub fn loop_budget(&self) -> u32 {
-        if self.ctx.info.device_type == wgpu::DeviceType::Cpu {
+        if self.loops_end_early {
             march_loop_budget(SWEEP_WORKGROUP.div_ceil(self.lanes().0))
         } else {
             1 << 22
         }
+    }
+
+    /// Whether the adapter ends a shader's loops early ([`crate::gpu::loop_limit`]).
+    pub fn loops_end_early(&self) -> bool {
+        self.loops_end_early
+    }
+
+    /// Marches as if the adapter ended loops early: [`march_loop_budget`] a dispatch, each
+    /// probe's march cut into segments that dispatches take on in turn. For testing that path
+    /// where loops run out (there is no way back: where loops do end early, a larger budget
+    /// would cut searches short).
+    pub fn with_segmented_march(mut self) -> GpuSweep {
+        self.loops_end_early = true;
+        self
     }
 
     /// The fewest and most lanes that march one probe: a subgroup of the adapter, or the
@@ -626,9 +646,9 @@ impl GpuSweep {
 
     /// Marches every probe over the whole cycle from `start` and returns the final states. A
     /// dispatch takes each probe as far as its loop budget allows; as many dispatches are
-    /// queued as [`march_segments`] says the longest front of each step (`front`) needs, one
-    /// more for steps where every admissible candidate is searched, and more if a probe is
-    /// still behind. Also returns the dispatches made.
+    /// queued as [`march_segments`] says the longest front of each step (`front`) needs (one
+    /// more where loops end early, for steps where every admissible candidate is searched),
+    /// and more if a probe is still behind. Also returns the dispatches made.
     #[allow(clippy::too_many_arguments)]
     pub fn run_probes(
         &self,
@@ -672,7 +692,10 @@ impl GpuSweep {
             (&states_buf).into(),
             march_info.into(),
         ];
-        let mut dispatches = march_segments(front, self.loop_budget(), min_lanes).len() + 1;
+        // Where loops end early, one dispatch more than the fronts need, for the steps that
+        // search every candidate; elsewhere the budget covers those too.
+        let mut dispatches = march_segments(front, self.loop_budget(), min_lanes).len()
+            + usize::from(self.loops_end_early);
         let mut behind_at = 0u32;
         let mut dispatched = 0;
         loop {

@@ -385,11 +385,12 @@ fn main(@builtin(local_invocation_index) li: u32) {
 }
 ";
 
-/// llvmpipe ends a SIMD vector's loops, silently, after 65 535 back edges in all; the march's
-/// budget counts them with `pmp_step_loops`. Here, on a software adapter, the steps a vector
-/// begins before the limit ends them are what that count says: 65 535 / pmp_step_loops (±1),
-/// for a pass that fits one round or many, with and without the second pass. On a GPU (no
-/// limit) every step runs.
+/// llvmpipe up to Mesa 22.3 ends a SIMD vector's loops, silently, after 65 535 back edges in
+/// all; the march's budget counts them with `pmp_step_loops`. Where the adapter's loops end
+/// early (as `hevx::gpu::loop_limit` finds, and at more iterations than the march's budget
+/// takes), the steps a vector begins before the limit ends them are what that count says:
+/// 65 535 / pmp_step_loops (±1), for a pass that fits one round or many, with and without the
+/// second pass. Where they do not (a GPU, Mesa 25.0's llvmpipe), every step runs.
 #[test]
 fn the_march_loop_count_is_what_llvmpipe_counts() {
     let Some(ctx) = context() else { return };
@@ -401,7 +402,18 @@ fn the_march_loop_count_is_what_llvmpipe_counts() {
         &[Binding::Uniform, Binding::Storage],
     )
     .expect("the step-loop kernel builds");
-    let software = ctx.info.device_type == wgpu::DeviceType::Cpu;
+    let iterations = hevx::gpu::loop_limit::loop_iterations(&ctx).expect("the loop probe runs");
+    let limited = hevx::gpu::loop_limit::loops_end_early(&ctx).expect("the loop probe runs");
+    assert_eq!(
+        limited,
+        iterations < hevx::gpu::loop_limit::LOOP_LIMIT_PROBE
+    );
+    if limited {
+        assert!(
+            u64::from(iterations) > hevx::layout::LOOP_BUDGET,
+            "loops end after {iterations} iterations, within the march's budget"
+        );
+    }
     for (n, ties) in [
         (14u32, false),
         (14, true),
@@ -418,7 +430,7 @@ fn the_march_loop_count_is_what_llvmpipe_counts() {
         let got: Vec<u32> = read_buffer(&ctx, &out, 8).expect("read back");
         let begun = got[0];
         assert!(got.iter().all(|&k| k == begun), "{got:?}");
-        if software {
+        if limited {
             let per_step = hevx::cpu::pmp_sweep::pmp_step_loops(n, ties, 8);
             let want = 65_535 / per_step;
             assert!(
@@ -429,4 +441,8 @@ fn the_march_loop_count_is_what_llvmpipe_counts() {
             assert_eq!(begun, steps, "n {n}, ties {ties}");
         }
     }
+    eprintln!(
+        "loops end early: {limited} ({iterations} of {} iterations ran)",
+        hevx::gpu::loop_limit::LOOP_LIMIT_PROBE
+    );
 }

@@ -483,6 +483,32 @@ fn kept_pool_buffers_give_what_fresh_ones_give() {
     assert_eq!(again, fresh(&udds));
 }
 
+/// A march cut into segments of llvmpipe's old loop budget, dispatch after dispatch (as on
+/// Mesa 22.3's lavapipe, whose loops end after 65 535 iterations), gives the same records as
+/// one that marches each cycle in one dispatch where loops run out (Mesa 25.0's lavapipe, a
+/// GPU); where loops end early both are segmented.
+#[test]
+fn a_segmented_march_equals_a_whole_one() {
+    let Some(g) = sweep() else { return };
+    let opt = OptimalParams::default();
+    let designs = hevx::evaluate::random_designs(6, 11, &Default::default());
+    let cycles = vec![cycle::built_in("udds").unwrap()];
+    let whole = g.evaluate(&designs, &cycles, &opt).unwrap();
+    let whole_dispatches = g.stats().march_dispatches;
+    let s = sweep().unwrap().with_segmented_march();
+    let segmented = s.evaluate(&designs, &cycles, &opt).unwrap();
+    assert_eq!(whole, segmented);
+    let rounds = s.stats().rounds;
+    assert!(
+        s.stats().march_dispatches >= 2 * rounds,
+        "a segment and one more a round on UDDS: {} dispatches in {rounds} rounds",
+        s.stats().march_dispatches
+    );
+    if !g.loops_end_early() {
+        assert_eq!(whole_dispatches, g.stats().rounds);
+    }
+}
+
 /// More designs than fit one batch give the same records as the same designs in batches of one
 /// size and another.
 #[test]

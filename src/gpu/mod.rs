@@ -1,5 +1,6 @@
 //! The GPU layer: adapter choice and device ([`device`]), a generic compute kernel with buffer
-//! upload, readback and dispatch sizing ([`kernel`]), WGSL assembly and validation ([`shader`]),
+//! upload, readback and dispatch sizing ([`kernel`]), whether the adapter ends loops early
+//! ([`loop_limit`]), WGSL assembly and validation ([`shader`]),
 //! the test policy ([`test_context`]) and `hevx adapters` ([`cli`]).
 //!
 //! Get a device, then use it:
@@ -22,6 +23,7 @@
 pub mod cli;
 pub mod device;
 pub mod kernel;
+pub mod loop_limit;
 pub mod shader;
 
 pub use device::{
