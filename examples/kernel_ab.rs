@@ -6,7 +6,9 @@
 //!
 //! - `table`: the `candidate_table` kernel over a pool of random designs on a cycle's distinct
 //!   steps, with fronts and hull area as a sweep builds them, each kernel writing tables of its
-//!   own (so that what one leaves unwritten shows).
+//!   own (so that what one leaves unwritten shows); each folder's kernel at the workgroup size
+//!   it declares, all designs in one dispatch, or with `PER_DESIGN=1` one dispatch a design in
+//!   one submission (as a sweep tabulates the designs entering its pool).
 //! - `march`: the `pmp_sweep` kernel over the twin's tables of random designs (with hull area,
 //!   uploaded once, as `GpuSweep::march_table` lays them out): four probes a design, at 0.96,
 //!   1 and 1.04 times the energy-equivalent guess and at the guess in the tie band 10⁻⁷ kg/s,
@@ -23,8 +25,8 @@ use hevx::control::pmp::pmp_lambda_guess;
 use hevx::control::OptimalParams;
 use hevx::cpu::candidate_table::{candidate_hull_area, candidate_march_info, candidate_table};
 use hevx::gpu::kernel::{
-    output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, ComputeKernel,
-    TexelTable,
+    output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, Bound,
+    ComputeKernel, TexelTable,
 };
 use hevx::gpu::GpuContext;
 use hevx::layout::{
@@ -95,6 +97,13 @@ fn in_turn<T>(rounds: usize, mut run: impl FnMut(usize) -> T) -> ([Vec<f64>; 2],
     (times, first)
 }
 
+/// The x extent of the `@workgroup_size` a kernel's source declares.
+fn workgroup_size(src: &str) -> u32 {
+    let at = src.find("@workgroup_size(").expect("a compute entry point") + 16;
+    let digits: String = src[at..].chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().expect("a workgroup size")
+}
+
 fn report(what: &str, unit: &str, times: &[Vec<f64>; 2]) {
     let median = |v: &[f64]| {
         let mut v = v.to_vec();
@@ -122,15 +131,40 @@ fn table(ab: &Ab) {
     let n = gd.len() * gs.len();
     let regions = n * step_entries(n_slots) as usize;
     let entries = regions + n * HULL_SLOT as usize;
-    let wg = workgroups_for(ctx, (gd.len() * table_steps) as u32, 64).unwrap();
-    let params = SweepParamsGpu {
-        n_designs: gd.len() as u32,
-        row_stride: wg[0] * 64,
-        hull_base: regions as u32,
-        table_steps: table_steps as u32,
-        ..SweepParamsGpu::for_cycle(gs.len(), &opt, 0)
-    };
-    let pb = uniform_buffer(ctx, "p", &params);
+    // Each folder's workgroup size, as its kernel declares it; with PER_DESIGN, one dispatch a
+    // design in one submission, as a sweep tabulates the designs entering its pool.
+    let per_design = std::env::var("PER_DESIGN").is_ok();
+    let sources: Vec<String> = dirs
+        .iter()
+        .map(|dir| kernel_source_in(dir, "candidate_table"))
+        .collect();
+    let plans: Vec<([u32; 3], Vec<wgpu::Buffer>)> = sources
+        .iter()
+        .map(|src| {
+            let size = workgroup_size(src);
+            let (designs, begins) = if per_design {
+                (1, (0..gd.len() as u32).collect())
+            } else {
+                (gd.len() as u32, vec![0])
+            };
+            let wg = workgroups_for(ctx, designs * table_steps as u32, size).unwrap();
+            let params = begins
+                .into_iter()
+                .map(|b| {
+                    let p = SweepParamsGpu {
+                        n_designs: designs,
+                        design_begin: b,
+                        row_stride: wg[0] * size,
+                        hull_base: regions as u32,
+                        table_steps: table_steps as u32,
+                        ..SweepParamsGpu::for_cycle(gs.len(), &opt, 0)
+                    };
+                    uniform_buffer(ctx, "p", &p)
+                })
+                .collect();
+            (wg, params)
+        })
+        .collect();
     let db = storage_buffer(ctx, "d", &gd);
     let sb = storage_buffer(ctx, "s", &gs);
     let march_texels = (n * MARCH_INFO_WORDS / 4) as u64;
@@ -145,29 +179,40 @@ fn table(ab: &Ab) {
             )
         })
         .collect();
-    let kernels: Vec<ComputeKernel> = dirs
+    let kernels: Vec<ComputeKernel> = sources
         .iter()
-        .map(|dir| {
-            let wgsl = kernel_source_in(dir, "candidate_table");
-            ComputeKernel::new(ctx, "candidate_table", &wgsl, "main", TABLE_BINDINGS).unwrap()
+        .map(|wgsl| {
+            ComputeKernel::new(ctx, "candidate_table", wgsl, "main", TABLE_BINDINGS).unwrap()
         })
         .collect();
     let (times, [a, b]) = in_turn(rounds, |i| {
         let (tt, ib, mt) = &targets[i];
-        let bound = [
-            (&pb).into(),
-            (&db).into(),
-            (&sb).into(),
-            tt.into(),
-            ib.into(),
-            mt.into(),
-        ];
-        kernels[i]
-            .dispatch_repeated_bound(ctx, &bound, wg, 1)
-            .unwrap();
+        let (wg, params) = &plans[i];
+        let sets: Vec<Vec<Bound>> = params
+            .iter()
+            .map(|pb| {
+                vec![
+                    pb.into(),
+                    (&db).into(),
+                    (&sb).into(),
+                    tt.into(),
+                    ib.into(),
+                    mt.into(),
+                ]
+            })
+            .collect();
+        kernels[i].dispatch_sequence_bound(ctx, &sets, *wg).unwrap();
         read_buffer::<[f32; 4]>(ctx, ib, n).unwrap()
     });
-    let what = format!("{}, {table_steps} distinct steps", ab.what);
+    let what = format!(
+        "{}, {table_steps} distinct steps{}",
+        ab.what,
+        if per_design {
+            ", a dispatch a design"
+        } else {
+            ""
+        }
+    );
     report(&what, "a dispatch", &times);
     let read = |i: usize| -> Vec<[f32; 2]> { targets[i].0.read(ctx, entries as u64).unwrap() };
     let (ta, tb) = (read(0), read(1));

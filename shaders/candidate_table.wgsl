@@ -65,8 +65,9 @@ fn candidate_table_write(e: u32, v: vec2<f32>) {
 // lane (tables 20 % faster). With engine off a run of its own (two a ratio, 32 scanned) the
 // tables took 7 % longer. Mirrors MAX_RUNS in src/cpu/candidate_table.rs.
 const MAX_RUNS: u32 = 16u;
-// Most loop iterations of building a front (candidates × (4 + MAX_RUNS)): llvmpipe ends an
-// invocation's loops after 65 535 iterations in all. Mirrors MAX_MERGE_LOOPS in
+// Most loop iterations of building a front (candidates × (4 + MAX_RUNS)): llvmpipe up to
+// Mesa 22.3 ends an invocation's loops after 65 535 iterations in all (the same bound
+// everywhere, so that every adapter builds the same fronts). Mirrors MAX_MERGE_LOOPS in
 // src/cpu/candidate_table.rs.
 const MAX_MERGE_LOOPS: u32 = 40000u;
 // Most packed candidates of a step kept in the invocation's memory, `cand`, for the merge to

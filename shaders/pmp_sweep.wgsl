@@ -7,9 +7,9 @@
 // room where ties need them, or the staircase's hull right after it — read from its copy in
 // the table's hull area, params.hull_base — where that suffices; the
 // admissible candidates from its start where the front does not suffice),
-// stopping before a step that would take its loops past params.loop_budget (llvmpipe silently
-// ends an invocation's loops after 65 535 iterations); the host dispatches again until every
-// probe is through. Each step it applies the candidate of least
+// stopping before a step that would take its loops past params.loop_budget (llvmpipe up to
+// Mesa 22.3 silently ends an invocation's loops after 65 535 iterations; elsewhere the budget
+// covers a cycle); the host dispatches again until every probe is through. Each step it applies the candidate of least
 // Hamiltonian H = fuel + λ·dSOC/dt with the SOC window as a hard limit and ties broken toward
 // the probe's tie SOC, then λ' = −∂H/∂SOC. Same loop as the CPU reference pmp_march
 // (src/control/pmp.rs) and its f32 twin src/cpu/pmp_sweep.rs.

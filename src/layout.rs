@@ -319,8 +319,8 @@ pub struct ProbeGpu {
 }
 
 /// The state of one probe's march, carried between the dispatches that march a cycle in
-/// parts (llvmpipe ends a shader invocation's loops after 65 535 iterations in all, so no
-/// dispatch may loop more). Mirrors `ProbeStateGpu` in `shaders/shared/layout.wgsl`.
+/// parts (llvmpipe up to Mesa 22.3 ends a shader invocation's loops after 65 535 iterations in
+/// all, so no dispatch may loop more there; see [`crate::gpu::loop_limit`]). Mirrors `ProbeStateGpu` in `shaders/shared/layout.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct ProbeStateGpu {
@@ -353,8 +353,9 @@ impl ProbeStateGpu {
     }
 }
 
-/// Loop iterations a shader may run: llvmpipe ends an invocation's loops after 65 535
-/// iterations in all, silently (with a margin here). It counts an iteration once for the SIMD
+/// Loop iterations a shader may run where the adapter ends loops early
+/// ([`crate::gpu::loop_limit`]): llvmpipe up to Mesa 22.3 ends an invocation's loops after
+/// 65 535 iterations in all, silently (with a margin here); Mesa 25.0's runs them out. It counts an iteration once for the SIMD
 /// vector of a workgroup's invocations however many lanes are active, so vectors of one
 /// workgroup that loop at different times add up; a loop costs one more back edge as the
 /// vector's last lane leaves it, and one when it is run masked, skipped by every lane
