@@ -583,6 +583,8 @@ fn cmd_bench(
         "candidate_evaluations_per_s": evals as f64 / wall,
         "feasible_designs": feasible,
         "gpu": gpu.as_ref().map(|g| g.stats().since(&stats_before.unwrap_or_default())),
+        "gpu_driver": gpu.as_ref().map(|g| format!("{} {}", g.ctx.info.driver, g.ctx.info.driver_info).trim().to_string()),
+        "gpu_loops_end_early": gpu.as_ref().map(|g| g.loops_end_early()),
     });
     if json {
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -609,6 +611,19 @@ fn cmd_bench(
         println!("candidate_evaluations        {evals}");
         println!("candidate_evaluations_per_s  {:.3e}", evals as f64 / wall);
         if let Some(g) = &gpu {
+            println!(
+                "gpu_driver                   {}",
+                out["gpu_driver"].as_str().unwrap_or("")
+            );
+            println!(
+                "gpu_loops_end_early          {} ({})",
+                g.loops_end_early(),
+                if g.loops_end_early() {
+                    "llvmpipe up to Mesa 22.3: each march in segments of its loop budget"
+                } else {
+                    "a dispatch marches a whole cycle"
+                }
+            );
             println!("gpu_warmup_s                 {warmup_s:.2} (one design, untimed: shader compilation)");
             let st = g.stats().since(&stats_before.unwrap_or_default());
             println!(

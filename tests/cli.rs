@@ -412,3 +412,36 @@ fn failed_run_leaves_existing_trace_intact() {
         .collect();
     assert_eq!(left.len(), 2, "{left:?}");
 }
+
+/// `hevx bench --backend gpu --json` names the adapter's driver and whether its loops end
+/// early, and the march dispatches follow that: one a round where loops run out (Mesa 25.0's
+/// lavapipe, a GPU), at least two a round on UDDS where they end early (Mesa 22.3's: a segment
+/// and one more for the steps that search every candidate).
+#[test]
+fn gpu_bench_names_the_driver_and_how_it_marches() {
+    if hevx::gpu::test_context().is_none() {
+        return;
+    }
+    let o = hevx(&[
+        "bench",
+        "--backend",
+        "gpu",
+        "--designs",
+        "3",
+        "--cycles",
+        "udds",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(!v["gpu_driver"].as_str().expect("a driver").is_empty());
+    let early = v["gpu_loops_end_early"].as_bool().expect("a flag");
+    let rounds = v["gpu"]["rounds"].as_u64().expect("rounds");
+    let dispatches = v["gpu"]["march_dispatches"].as_u64().expect("dispatches");
+    assert!(rounds > 0);
+    if early {
+        assert!(dispatches >= 2 * rounds, "{dispatches} in {rounds} rounds");
+    } else {
+        assert_eq!(dispatches, rounds);
+    }
+}
