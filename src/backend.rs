@@ -91,6 +91,8 @@ struct PoolResources {
     table_tex: TexelTable,
     info: wgpu::Buffer,
     march_tex: TexelTable,
+    /// What they were made for.
+    made_for: PoolNeeds,
 }
 
 /// What a cycle needs of the pool: designs, table texels, step-info rows, march-info texels.
@@ -100,6 +102,18 @@ struct PoolNeeds {
     table_texels: u64,
     info_rows: u64,
     march_texels: u64,
+}
+
+impl PoolNeeds {
+    /// The larger of each of the two's needs: what serves both.
+    fn max(self, o: PoolNeeds) -> PoolNeeds {
+        PoolNeeds {
+            designs: self.designs.max(o.designs),
+            table_texels: self.table_texels.max(o.table_texels),
+            info_rows: self.info_rows.max(o.info_rows),
+            march_texels: self.march_texels.max(o.march_texels),
+        }
+    }
 }
 
 impl PoolResources {
@@ -129,6 +143,7 @@ impl PoolResources {
             table_tex,
             info,
             march_tex,
+            made_for: n,
         })
     }
 
@@ -393,15 +408,25 @@ impl GpuSweep {
         // Held for the whole cycle (the device runs one evaluation at a time anyway); given
         // back at the end for the next cycle, and dropped should this one fail.
         let mut kept = self.pool.lock().expect("pool lock");
+        // Made anew for what this cycle and the last pool's both need, so that cycles of
+        // different lengths in turn (a sweep's chunk after chunk on UDDS and HWFET, whose pools
+        // hold 17 designs of 1369 steps and 30 of 765) stop remaking it after the first of each;
+        // the old one goes first.
         let (res, allocated) = match kept.take() {
             Some(r) if r.fits(needs) => (r, 0),
-            _ => (PoolResources::new(ctx, needs)?, 1),
+            Some(r) => {
+                let both = needs.max(r.made_for);
+                drop(r);
+                (PoolResources::new(ctx, both)?, 1)
+            }
+            None => (PoolResources::new(ctx, needs)?, 1),
         };
         let PoolResources {
             designs: designs_buf,
             table_tex,
             info: info_buf,
             march_tex,
+            ..
         } = &res;
         let table_wg = workgroups_for(ctx, table_steps as u32, WORKGROUP).map_err(gpu_err)?;
         let distance_m: f64 = steps.iter().map(|s| s.v_mean_mps * s.dt_s).sum();

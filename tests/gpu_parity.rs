@@ -483,6 +483,38 @@ fn kept_pool_buffers_give_what_fresh_ones_give() {
     assert_eq!(again, fresh(&udds));
 }
 
+/// Cycles in turn whose pools need more of different things (3 designs of UDDS's 1369 steps:
+/// more table texels; 5 of HWFET's 765: more designs) remake the pool once for both, not at
+/// every turn, and give the records fresh pools give.
+#[test]
+fn cycles_in_turn_stop_remaking_the_pool() {
+    let Some(g) = sweep() else { return };
+    let opt = OptimalParams::default();
+    let designs = hevx::evaluate::random_designs(5, 23, &Default::default());
+    let udds = vec![cycle::built_in("udds").unwrap()];
+    let hwfet = vec![cycle::built_in("hwfet").unwrap()];
+    let before = g.stats();
+    let mut got = Vec::new();
+    for _ in 0..2 {
+        got.push(g.evaluate(&designs[..3], &udds, &opt).unwrap());
+        got.push(g.evaluate(&designs, &hwfet, &opt).unwrap());
+    }
+    assert_eq!(
+        g.stats().since(&before).pool_allocations,
+        2,
+        "UDDS's pool, then one that holds HWFET's too"
+    );
+    let fresh_udds = sweep()
+        .unwrap()
+        .evaluate(&designs[..3], &udds, &opt)
+        .unwrap();
+    let fresh_hwfet = sweep().unwrap().evaluate(&designs, &hwfet, &opt).unwrap();
+    assert_eq!(got[0], fresh_udds);
+    assert_eq!(got[2], fresh_udds);
+    assert_eq!(got[1], fresh_hwfet);
+    assert_eq!(got[3], fresh_hwfet);
+}
+
 /// A march cut into segments of llvmpipe's old loop budget, dispatch after dispatch (as on
 /// Mesa 22.3's lavapipe, whose loops end after 65 535 iterations), gives the same records as
 /// one that marches each cycle in one dispatch where loops run out (Mesa 25.0's lavapipe, a
