@@ -8,7 +8,8 @@
 //!   steps, with fronts and hull area as a sweep builds them, each kernel writing tables of its
 //!   own (so that what one leaves unwritten shows); each folder's kernel at the workgroup size
 //!   it declares, all designs in one dispatch, or with `PER_DESIGN=1` one dispatch a design in
-//!   one submission (as a sweep tabulates the designs entering its pool).
+//!   one submission (as a sweep tabulates the designs entering its pool; `PER_DESIGN_B=1` for
+//!   B alone, which times the dispatches' own cost: 1.02 on lavapipe, 16 or 4 designs).
 //! - `march`: the `pmp_sweep` kernel over the twin's tables of random designs (with hull area,
 //!   uploaded once, as `GpuSweep::march_table` lays them out): four probes a design, at 0.96,
 //!   1 and 1.04 times the energy-equivalent guess and at the guess in the tie band 10⁻⁷ kg/s,
@@ -134,15 +135,17 @@ fn table(ab: &Ab) {
     // Each folder's workgroup size, as its kernel declares it; with PER_DESIGN, one dispatch a
     // design in one submission, as a sweep tabulates the designs entering its pool.
     let per_design = std::env::var("PER_DESIGN").is_ok();
+    let per_design_b = std::env::var("PER_DESIGN_B").is_ok();
     let sources: Vec<String> = dirs
         .iter()
         .map(|dir| kernel_source_in(dir, "candidate_table"))
         .collect();
     let plans: Vec<([u32; 3], Vec<wgpu::Buffer>)> = sources
         .iter()
-        .map(|src| {
+        .enumerate()
+        .map(|(i, src)| {
             let size = workgroup_size(src);
-            let (designs, begins) = if per_design {
+            let (designs, begins) = if per_design || (i == 1 && per_design_b) {
                 (1, (0..gd.len() as u32).collect())
             } else {
                 (gd.len() as u32, vec![0])
