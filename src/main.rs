@@ -536,11 +536,22 @@ fn cmd_bench(
         anyhow::bail!("the GPU backend evaluates the pmp controller only, not `{controller}`");
     }
     let open_s = t_open.elapsed().as_secs_f64();
-    // One design first, untimed: a software adapter compiles each shader at its first dispatch
-    // (seconds), which would otherwise weigh on a short benchmark.
+    // First, untimed, what a sweep does once and not for each design, which would otherwise
+    // weigh on a short benchmark: a software adapter compiles each shader at its first
+    // dispatch (seconds), and the device pool's buffers and textures are made and first touched
+    // (~0.2 s for the 17 designs of a pool on UDDS on lavapipe; a sweep keeps them from one
+    // chunk to the next). So the largest pool's worth of designs on every cycle.
     let t_warm = std::time::Instant::now();
+    let mut warmup_designs = 0;
     if let Some(g) = &gpu {
-        g.evaluate(&designs[..1], &cycles[..1], opt)?;
+        let slots = hevx::layout::candidate_slots(opt.ratios, opt.torques);
+        warmup_designs = cycles
+            .iter()
+            .map(|c| g.batch_size(c.steps().len(), slots))
+            .max()
+            .unwrap_or(1)
+            .min(designs.len());
+        g.evaluate(&designs[..warmup_designs], &cycles, opt)?;
     }
     let warmup_s = t_warm.elapsed().as_secs_f64();
     let stats_before = gpu.as_ref().map(|g| g.stats());
@@ -571,6 +582,7 @@ fn cmd_bench(
         "adapter": adapter,
         "device_open_s": open_s,
         "warmup_s": warmup_s,
+        "warmup_designs": warmup_designs,
         "controller": controller,
         "cycles": cycle_names,
         "designs": n,
@@ -624,7 +636,7 @@ fn cmd_bench(
                     "a dispatch marches a whole cycle"
                 }
             );
-            println!("gpu_warmup_s                 {warmup_s:.2} (one design, untimed: shader compilation)");
+            println!("gpu_warmup_s                 {warmup_s:.2} ({warmup_designs} designs, untimed: shader compilation and the device pool's allocation)");
             let st = g.stats().since(&stats_before.unwrap_or_default());
             println!(
                 "gpu_pool                     {} designs on the device at once",
