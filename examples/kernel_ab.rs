@@ -24,15 +24,15 @@
 use hevx::backend::{GpuSweep, TABLE_BINDINGS};
 use hevx::control::pmp::pmp_lambda_guess;
 use hevx::control::OptimalParams;
-use hevx::cpu::candidate_table::{candidate_hull_area, candidate_march_info, candidate_table};
+use hevx::cpu::candidate_table::candidate_table;
 use hevx::gpu::kernel::{
     output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, Bound,
     ComputeKernel, TexelTable,
 };
 use hevx::gpu::GpuContext;
 use hevx::layout::{
-    candidate_slots, kernel_source_in, step_entries, DesignGpu, ProbeGpu, ProbeStateGpu, StepGpu,
-    SweepParamsGpu, HULL_SLOT, MARCH_INFO_WORDS,
+    candidate_slots, kernel_source_in, step_entries, DesignGpu, ProbeGpu, StepGpu, SweepParamsGpu,
+    HULL_SLOT, MARCH_INFO_WORDS,
 };
 use hevx::model::Vehicle;
 
@@ -231,9 +231,7 @@ fn table(ab: &Ab) {
 fn march(ab: &Ab) {
     let (ctx, dirs, rounds, vehicles, steps) = (ab.ctx, ab.dirs, ab.rounds, ab.vehicles, ab.steps);
     let opt = OptimalParams::default();
-    let n_steps = steps.len();
     let gs = StepGpu::cycle_steps(steps);
-    let n_slots = candidate_slots(opt.ratios, opt.torques);
     let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
     let (mut table, mut info) = (Vec::new(), Vec::new());
     for v in vehicles {
@@ -241,10 +239,6 @@ fn march(ab: &Ab) {
         table.extend(t);
         info.extend(i);
     }
-    let march = candidate_march_info(&gs, &table, &info, n_slots as usize);
-    let hull_base = table.len() as u32;
-    let hulls = candidate_hull_area(&table, &info, n_slots as usize);
-    table.extend(hulls);
     let mut probes = Vec::new();
     for (di, v) in vehicles.iter().enumerate() {
         let guess = pmp_lambda_guess(v, v.battery.soc_initial) as f32;
@@ -257,22 +251,6 @@ fn march(ab: &Ab) {
             });
         }
     }
-    let mut front = vec![0u32; n_steps];
-    for p in &probes {
-        let rows = &info[p.design as usize * n_steps..][..n_steps];
-        for (f, x) in front.iter_mut().zip(rows) {
-            *f = (*f).max(x[2] as u32);
-        }
-    }
-    let start: Vec<ProbeStateGpu> = probes
-        .iter()
-        .map(|p| ProbeStateGpu::start(gd[p.design as usize].bat_soc_initial, p.lambda0))
-        .collect();
-    let d = storage_buffer(ctx, "designs", &gd);
-    let rg = wgpu::TextureFormat::Rg32Float;
-    let t = TexelTable::upload(ctx, "table", rg, &table).unwrap();
-    let rgba = wgpu::TextureFormat::Rgba32Float;
-    let m = TexelTable::upload(ctx, "march info", rgba, &march).unwrap();
     let sweeps: Vec<GpuSweep> = dirs
         .iter()
         .map(|dir| {
@@ -280,11 +258,12 @@ fn march(ab: &Ab) {
             GpuSweep::with_march_source(ctx.clone(), &wgsl).unwrap()
         })
         .collect();
+    // Uploaded once, as `GpuSweep::march_table` lays it out; each kernel marches over it.
+    let up = sweeps[0]
+        .upload_table(&gd, &gs, &table, &info, &opt)
+        .unwrap();
     let (times, [a, b]) = in_turn(rounds, |i| {
-        let run = sweeps[i].run_probes(
-            &d, &t, &m, &probes, &start, &front, &opt, n_slots, hull_base,
-        );
-        run.unwrap().0
+        sweeps[i].march_uploaded(&up, &probes, &opt).unwrap().0
     });
     report(
         &format!("{}, {} probes", ab.what, probes.len()),

@@ -2,7 +2,8 @@
 # Installs lavapipe, Vulkan's software rasterizer (Debian package mesa-vulkan-drivers), so that
 # wgpu has a real adapter on a machine without a GPU. On Debian 12 (bookworm) it takes Mesa 25.0
 # from bookworm-backports: its lavapipe ran `hevx bench --backend gpu --designs 256 --cycles udds`
-# 17-27 % faster than bookworm's own Mesa 22.3 here, the two run in turn (README, "GPU sweep").
+# faster than bookworm's own Mesa 22.3 here in 32 of 36 runs in turn, median 1.057 (README, "GPU
+# sweep"), compiles the table kernel in 5.8 s instead of 33.8 s, and runs shader loops out.
 # Elsewhere, or where backports cannot be reached, the distribution's own. Needs root (apt-get).
 #
 #   scripts/install-lavapipe.sh          # then: target/release/hevx adapters

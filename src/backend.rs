@@ -629,16 +629,29 @@ impl GpuSweep {
         probes: &[ProbeGpu],
         opt: &OptimalParams,
     ) -> Result<Vec<ProbeStateGpu>> {
+        let up = self.upload_table(designs, steps, table, step_info, opt)?;
+        Ok(self.march_uploaded(&up, probes, opt)?.0)
+    }
+
+    /// A given candidate table and its step info uploaded as a sweep lays them out (the table
+    /// with its hull area after it, and the march info), for [`GpuSweep::march_uploaded`] to
+    /// march probes over again and again (`examples/kernel_ab`).
+    pub fn upload_table(
+        &self,
+        designs: &[DesignGpu],
+        steps: &[StepGpu],
+        table: &[[f32; 2]],
+        step_info: &[[f32; 4]],
+        opt: &OptimalParams,
+    ) -> Result<UploadedTable> {
         let ctx = &self.ctx;
         let n_slots = candidate_slots(opt.ratios, opt.torques);
-        let d = storage_buffer(ctx, "designs", designs);
         let march = crate::cpu::candidate_table::candidate_march_info(
             steps,
             table,
             step_info,
             n_slots as usize,
         );
-        // The table with its hull area after it, as a sweep lays it out.
         let hull_base = u32::try_from(table.len()).map_err(|_| {
             HevxError::Invalid(format!("a table of {} entries is too large", table.len()))
         })?;
@@ -648,25 +661,55 @@ impl GpuSweep {
             step_info,
             n_slots as usize,
         ));
-        let t = TexelTable::upload(ctx, "table", wgpu::TextureFormat::Rg32Float, &with_hulls)
-            .map_err(gpu_err)?;
-        let i = TexelTable::upload(ctx, "march info", wgpu::TextureFormat::Rgba32Float, &march)
-            .map_err(gpu_err)?;
-        let n_steps = steps.len();
+        Ok(UploadedTable {
+            designs: storage_buffer(ctx, "designs", designs),
+            soc_initial: designs.iter().map(|d| d.bat_soc_initial).collect(),
+            table: TexelTable::upload(ctx, "table", wgpu::TextureFormat::Rg32Float, &with_hulls)
+                .map_err(gpu_err)?,
+            march_info: TexelTable::upload(
+                ctx,
+                "march info",
+                wgpu::TextureFormat::Rgba32Float,
+                &march,
+            )
+            .map_err(gpu_err)?,
+            step_info: step_info.to_vec(),
+            n_steps: steps.len(),
+            hull_base,
+        })
+    }
+
+    /// Marches `probes` over an uploaded table from their designs' initial SOC to the end of
+    /// the cycle: the final states and the dispatches made.
+    pub fn march_uploaded(
+        &self,
+        up: &UploadedTable,
+        probes: &[ProbeGpu],
+        opt: &OptimalParams,
+    ) -> Result<(Vec<ProbeStateGpu>, usize)> {
+        let n_steps = up.n_steps;
         let mut front = vec![0u32; n_steps];
         for p in probes {
-            let rows = &step_info[p.design as usize * n_steps..][..n_steps];
+            let rows = &up.step_info[p.design as usize * n_steps..][..n_steps];
             for (f, x) in front.iter_mut().zip(rows) {
                 *f = (*f).max(x[2] as u32);
             }
         }
         let start: Vec<ProbeStateGpu> = probes
             .iter()
-            .map(|p| ProbeStateGpu::start(designs[p.design as usize].bat_soc_initial, p.lambda0))
+            .map(|p| ProbeStateGpu::start(up.soc_initial[p.design as usize], p.lambda0))
             .collect();
-        Ok(self
-            .run_probes(&d, &t, &i, probes, &start, &front, opt, n_slots, hull_base)?
-            .0)
+        self.run_probes(
+            &up.designs,
+            &up.table,
+            &up.march_info,
+            probes,
+            &start,
+            &front,
+            opt,
+            candidate_slots(opt.ratios, opt.torques),
+            up.hull_base,
+        )
     }
 
     /// Marches every probe over the whole cycle from `start` and returns the final states. A
@@ -675,7 +718,7 @@ impl GpuSweep {
     /// more where loops end early, for steps where every admissible candidate is searched),
     /// and more if a probe is still behind. Also returns the dispatches made.
     #[allow(clippy::too_many_arguments)]
-    pub fn run_probes(
+    fn run_probes(
         &self,
         designs_buf: &wgpu::Buffer,
         table: &TexelTable,
@@ -747,6 +790,19 @@ impl GpuSweep {
             dispatches = 2;
         }
     }
+}
+
+/// A candidate table uploaded for marching ([`GpuSweep::upload_table`]): the designs, the
+/// table with its hull area from `hull_base`, the march info, and what the host keeps of it
+/// (the designs' initial SOC, the step info, the steps a design).
+pub struct UploadedTable {
+    designs: wgpu::Buffer,
+    soc_initial: Vec<f32>,
+    table: TexelTable,
+    march_info: TexelTable,
+    step_info: Vec<[f32; 4]>,
+    n_steps: usize,
+    hull_base: u32,
 }
 
 /// One design in the device pool: its shooting, its table's step info, and every probe it

@@ -595,7 +595,7 @@ fn cmd_bench(
         "candidate_evaluations_per_s": evals as f64 / wall,
         "feasible_designs": feasible,
         "gpu": gpu.as_ref().map(|g| g.stats().since(&stats_before.unwrap_or_default())),
-        "gpu_driver": gpu.as_ref().map(|g| format!("{} {}", g.ctx.info.driver, g.ctx.info.driver_info).trim().to_string()),
+        "gpu_driver": gpu.as_ref().map(|g| hevx::gpu::device::driver_label(&g.ctx.info.driver, &g.ctx.info.driver_info)),
         "gpu_loops_end_early": gpu.as_ref().map(|g| g.loops_end_early()),
     });
     if json {

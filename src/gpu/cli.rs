@@ -68,7 +68,7 @@ pub fn adapters(json: bool) -> Result<()> {
                 a.name.clone(),
                 a.backend.clone(),
                 a.device_type.clone(),
-                format!("{} {}", a.driver, a.driver_info).trim().to_string(),
+                super::device::driver_label(&a.driver, &a.driver_info),
                 if a.compute_shaders { "yes" } else { "no" }.to_string(),
                 match a.subgroup_lanes {
                     Some([lo, hi]) if lo == hi => lo.to_string(),

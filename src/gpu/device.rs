@@ -240,6 +240,13 @@ pub struct AdapterReport {
     pub limits: KeyLimits,
 }
 
+/// An adapter's driver and its details in one label, as `hevx adapters` and `hevx bench` show
+/// it: `llvmpipe Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)` (lavapipe's adapter name is the same on
+/// every Mesa; its driver is not).
+pub fn driver_label(driver: &str, driver_info: &str) -> String {
+    format!("{driver} {driver_info}").trim().to_string()
+}
+
 /// A human label for an adapter: `llvmpipe (LLVM 15.0.7, 256 bits) (Vulkan, Cpu)`.
 pub fn adapter_label(info: &wgpu::AdapterInfo) -> String {
     format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type)
