@@ -113,7 +113,7 @@ pub fn evaluate_designs(
 }
 
 /// The ranges random sizings are drawn from (uniformly): the usual design variables of
-/// `MODEL.md` §1.
+/// `docs/model.md` §1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct DesignRanges {
     pub displacement_l: (f64, f64),

@@ -1,6 +1,6 @@
 //! hevx — a design-space explorer for parallel hybrid electric vehicles.
 //!
-//! The model (`MODEL.md`, from the dissertation in `shared/seed`) lives in [`model`], one file
+//! The model (`docs/model.md`, from the dissertation of Wei, 2004, cited as "seed §x.y") lives in [`model`], one file
 //! per component; drive cycles in [`cycle`]; design files in [`design`]; energy management in
 //! [`control`]; the cycle simulation in [`sim`]; trace output in [`trace`].
 
@@ -18,6 +18,7 @@ pub mod model;
 pub mod pareto;
 pub mod perf;
 pub mod plot;
+pub mod provenance;
 pub mod png;
 pub mod sim;
 pub mod sweep;

@@ -81,7 +81,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Performance metrics of one design (MODEL.md §8): 0–60, 30–50, 50–70 mph, top speed,
+    /// Performance metrics of one design (`docs/model.md` §8): 0–60, 30–50, 50–70 mph, top speed,
     /// gradeability, towing, 60–0 mph stopping distance.
     Perf {
         /// Design file (TOML).

@@ -1,4 +1,4 @@
-//! Performance metrics of one design (`MODEL.md` §8, seed §3.3, eqs 3.3–3.5): 0–60, 30–50 and
+//! Performance metrics of one design (`docs/model.md` §8, seed §3.3, eqs 3.3–3.5): 0–60, 30–50 and
 //! 50–70 mph times, sustained top speed, gradeability at 55 mph and at launch, towing mass and
 //! the 60–0 mph stopping distance — all from the quasi-static tractive-force envelope.
 //!
@@ -57,7 +57,7 @@ use crate::model::torque_converter::torque_converter_open_torques;
 use crate::model::Vehicle;
 use crate::units::{mph_to_mps, mps_to_mph};
 
-/// Settings of the performance tests (`MODEL.md` §8). Every default is marked where assumed.
+/// Settings of the performance tests (`docs/model.md` §8). Every default is marked where assumed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PerfParams {
@@ -85,7 +85,7 @@ pub struct PerfParams {
     /// Speed step of the envelope table the time integrations interpolate in, m/s. Default
     /// 0.05 m/s; 0 evaluates the envelope at every stage of every step instead.
     pub speed_step_mps: f64,
-    /// Time step of the integrations, s. Default 0.01 (`MODEL.md` §8 asks for ≤ 0.01 s).
+    /// Time step of the integrations, s. Default 0.01 (`docs/model.md` §8 asks for ≤ 0.01 s).
     pub dt_s: f64,
     /// Acceleration runs longer than this count as not reached, s. Default 120.
     pub time_limit_s: f64,

@@ -1,5 +1,5 @@
 //! One design on one cycle under one causal controller: the quasi-static forward march over the
-//! cycle's steps, the per-step trace and the cycle summary (`MODEL.md` §2–8).
+//! cycle's steps, the per-step trace and the cycle summary (`docs/model.md` §2–8).
 
 use serde::Serialize;
 
@@ -14,7 +14,7 @@ use crate::units::{J_PER_KWH, L_PER_GAL, M_PER_MI};
 /// SAE J1711 charge-balance tolerance on |ΔE/E_fuel|.
 pub const CHARGE_SUSTAINING_TOL: f64 = 0.01;
 /// Efficiency assumed for turning fuel into stored charge in the SOC correction (engine 30 % ×
-/// generator 90 %, `MODEL.md` §8).
+/// generator 90 %, `docs/model.md` §8).
 pub const SOC_CORRECTION_EFFICIENCY: f64 = 0.27;
 /// Wheel torque left unmet below which a step still counts as following the cycle, N·m.
 pub const UNMET_TOL_NM: f64 = 0.5;

@@ -1,4 +1,4 @@
-//! The dynamic model (seed §4.2) against what issue 6 asks to be shown: driveline resonances
+//! The dynamic model (seed §4.2) against independent references: driveline resonances
 //! from the linearised model beside seed Table B.2 and in the simulated trace, steady-state
 //! agreement with the quasi-static model (fuel on UDDS/HWFET, 0–60 mph by an independent
 //! integration), the seed's qualitative hard-acceleration findings, results unchanged when the
@@ -208,7 +208,7 @@ fn hard_acceleration_reproduces_the_seed_findings() {
     );
 }
 
-/// 0–60 mph of the quasi-static tractive-force envelope (`MODEL.md` §8, without the traction
+/// 0–60 mph of the quasi-static tractive-force envelope (`docs/model.md` §8, without the traction
 /// limit, which the dynamic model does not have either): m·dv/dt = F_max(v) − F_road(v) with
 /// explicit Euler at 10 ms, F_max the engine's full load plus the ISA's maximum at the best of
 /// 200 CVT ratios, through the open converter (pump speed solved by bisection) below the
@@ -264,7 +264,7 @@ fn zero_to_sixty_agrees_with_the_quasi_static_envelope() {
     let qs = quasi_static_0_60(&Vehicle::new(&Design::baseline()));
     let p = DynamicParams::default();
     let dynamic = hard_accel(&p, false).summary.accel_0_60_s.unwrap();
-    // The quasi-static model neglects the rotational inertias (`MODEL.md` §2); the dynamic one
+    // The quasi-static model neglects the rotational inertias (`docs/model.md` §2); the dynamic one
     // spins the crankshaft, turbine and pulleys up with the car. With those inertias a tenth of
     // the seed's the two envelopes must agree within 5 %.
     let mut light = p.clone();
@@ -286,7 +286,7 @@ fn zero_to_sixty_agrees_with_the_quasi_static_envelope() {
         dynamic > dynamic_light && dynamic / qs - 1.0 < 0.10,
         "{dynamic} vs {qs}"
     );
-    // The quasi-static model's own 0–60 metric (`hevx perf`, MODEL.md §8: the same envelope
+    // The quasi-static model's own 0–60 metric (`hevx perf`, `docs/model.md` §8: the same envelope
     // with the front-axle traction limit, which the dynamic model, like the seed's, does not
     // have) agrees with the dynamic model within 5 % with the seed's inertias.
     let perf = hevx::perf::performance(

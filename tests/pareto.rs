@@ -1,4 +1,4 @@
-//! Pareto correctness (issue 5): the ranks computed through Polars equal an independent
+//! Pareto correctness: the ranks computed through Polars equal an independent
 //! brute-force O(n²) dominance check for 2, 3 and 4 objectives with mixed senses, on coarse-grid
 //! data full of ties and exact duplicates; the filter, infeasible rows and incomplete rows are
 //! handled as documented; `run_pareto` round-trips through Parquet and rejects bad input clearly.

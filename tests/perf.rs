@@ -1,4 +1,4 @@
-//! Performance metrics (`MODEL.md` §8, seed §3.3) against values worked out independently: hand
+//! Performance metrics (`docs/model.md` §8, seed §3.3) against values worked out independently: hand
 //! force balances with the baseline's numbers, closed forms against bisection, the time
 //! integration against a quadrature in speed, and bounds from the envelope's extremes.
 //! `cargo test --release --test perf -- --nocapture` prints the baseline's metrics.

@@ -1,4 +1,4 @@
-//! The candidate controls of one step, shared by `pmp`, `ecms` and `dp` (`MODEL.md` §7):
+//! The candidate controls of one step, shared by `pmp`, `ecms` and `dp` (`docs/model.md` §7):
 //! engine off at every CVT ratio of the grid, and engine on at every ratio × every engine torque
 //! of the grid over [0, T_max(ω)] plus the engine-alone torque (the request itself, so that the
 //! candidate with the ISA idle — and free of its losses — is always among them). The ISA takes

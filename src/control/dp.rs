@@ -1,6 +1,6 @@
 //! `dp`: dynamic programming over a SOC grid (Bellman's principle) with the candidates of
 //! [`super::candidates`] — the global optimum of the same discretised problem `pmp` solves, used
-//! as the yardstick the other controllers are measured against (`MODEL.md` §7).
+//! as the yardstick the other controllers are measured against (`docs/model.md` §7).
 //!
 //! Backward: J_N(s) = 0 within the charge-sustaining tolerance of SOC(0) and a steep penalty
 //! (1 kg per 0.001 of SOC beyond it) outside; J_k(s_i) = min_u [ṁ_f(u)·dt + J_{k+1}(s_i + ṡ(s_i, u)·dt)]

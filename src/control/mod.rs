@@ -1,4 +1,4 @@
-//! Energy management (seed §4.1.8 and chapter 5; `MODEL.md` §7). A controller chooses, each
+//! Energy management (seed §4.1.8 and chapter 5; `docs/model.md` §7). A controller chooses, each
 //! step, the CVT ratio, whether the engine runs and its torque, and whether the ISA may charge or
 //! discharge; [`crate::model::vehicle::vehicle_step`] applies the choice. All controllers obey
 //! the rules of seed Table 5.1 through that shared step: the request is met first, the engine is
@@ -112,10 +112,10 @@ pub fn build(name: &str, design: &Design) -> Result<Box<dyn Controller>> {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OptimalParams {
-    /// CVT ratios per step, spread evenly over the design's range. Default 16 (`MODEL.md` §7).
+    /// CVT ratios per step, spread evenly over the design's range. Default 16 (`docs/model.md` §7).
     pub ratios: u32,
     /// Engine torques per ratio, spread evenly over [0, T_max(ω)]; the engine-alone torque is
-    /// added to them. Default 32 (`MODEL.md` §7).
+    /// added to them. Default 32 (`docs/model.md` §7).
     pub torques: u32,
     /// Charge-sustaining tolerance on |SOC(t_f) − SOC(0)|, –. Default 0.001.
     pub soc_tolerance: f64,

@@ -1,5 +1,5 @@
 //! `pmp` and `ecms`: Pontryagin's minimum principle with co-state shooting (seed §5.1.3,
-//! eqs 5.21–5.25 and 5.42; `MODEL.md` §7), and its constant-λ, constant-battery form (§5.1.2).
+//! eqs 5.21–5.25 and 5.42; `docs/model.md` §7), and its constant-λ, constant-battery form (§5.1.2).
 //!
 //! At each step the candidate of least Hamiltonian
 //! H = ṁ_f + λ·dSOC/dt + γ1·(SOC − S_max)·[SOC > S_max] + γ2·(S_min − SOC)·[SOC < S_min]

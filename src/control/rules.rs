@@ -1,4 +1,4 @@
-//! `rules`: the seed's baseline heuristic (§4.1.8, Fig. 4.14; `MODEL.md` §7), five states:
+//! `rules`: the seed's baseline heuristic (§4.1.8, Fig. 4.14; `docs/model.md` §7), five states:
 //!
 //! - **stop** (standstill): engine off (stop-start), nothing drawn.
 //! - **start** (electric launch): below `ev_speed_max_kmh`, with SOC above `ev_soc_min` and a

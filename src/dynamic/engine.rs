@@ -17,7 +17,7 @@
 //! ## Coefficients the seed does not give
 //!
 //! **Torque production T0–T6.** Fuel is air/AFR (seed §4.2.1), so with x = ṁ_cyl/ω_e (air per
-//! radian) the quasi-static Willans engine of `MODEL.md` §4 is exactly
+//! radian) the quasi-static Willans engine of `docs/model.md` §4 is exactly
 //! T = V_d/(4π)·[e0(c_m)·p_ma − e1·p_ma² − p_ml(c_m)] with p_ma = κ·x, κ = 4π·H_v/(AFR·V_d).
 //! Expanding gives eq 4.44 with the spark advance fixed (its terms T2, T3, T5 folded into T0 and
 //! T4) and three added terms that carry the Willans line's speed-dependent efficiency and its e1
@@ -294,7 +294,7 @@ pub fn torque_production(e: &DynEngine, omega: f64, m_cyl_delayed: f64, fuel_cut
 }
 
 /// Steady-state air flow the ECU requests for net engine torque `torque` at ω, kg/s: the
-/// quasi-static fuel rate (`MODEL.md` §4) times the air-fuel ratio; the full-load air above
+/// quasi-static fuel rate (`docs/model.md` §4) times the air-fuel ratio; the full-load air above
 /// the full-load torque.
 pub fn air_request_for_torque(e: &DynEngine, omega: f64, torque: f64) -> f64 {
     let qs = &e.qs;

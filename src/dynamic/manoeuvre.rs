@@ -5,7 +5,7 @@
 //! | `hard-accel` | steep ramp to a speed the vehicle cannot reach (full pedal) for 100 s, the ISA switched off at a quarter mile until braking, then a steep ramp to 0 at 100 s (full brake) | App. B.2, Fig. B.1 |
 //! | `passing-30-50` | moderate ramp to 30 mph, 10 s hold, steep ramp to 60 mph (full pedal through 50 mph) | App. A, B |
 //! | `passing-50-70` | the same from 50 mph, steep ramp to 80 mph | App. A, B |
-//! | `gradeability` | 55 mph, then the grade rises 0.25 %/s; engine alone (`MODEL.md` §8) | App. A, eq 3.5 |
+//! | `gradeability` | 55 mph, then the grade rises 0.25 %/s; engine alone (`docs/model.md` §8) | App. A, eq 3.5 |
 //! | `tip-in` | 30 mph cruise, then the pedal held at 0.5 for 5 s (tip-in) and at 0 for 5 s (tip-out) | §3.4.1, Fig. 3.5 |
 //!
 //! The seed draws these as figures without numbers; the ramps' times and speeds here are

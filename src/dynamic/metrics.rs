@@ -1,4 +1,4 @@
-//! Driveability metrics (seed §3.4, eqs 3.8–3.10; `MODEL.md` §8): frequency weighting of the
+//! Driveability metrics (seed §3.4, eqs 3.8–3.10; `docs/model.md` §8): frequency weighting of the
 //! vehicle acceleration, acceleration RMS, vibration dose value, maximum transient vibration
 //! value, jerk, and the tip-in response.
 //!

@@ -146,7 +146,7 @@ pub struct DriveSummary {
     pub battery_delta_e_j: f64,
     /// ∫U_o·I dt, the change of stored energy, J (> 0: the battery ended emptier).
     pub battery_internal_j: f64,
-    /// Fuel plus the stored-energy change over 0.27·H_v (`MODEL.md` §8, seed eq 3.2; as the
+    /// Fuel plus the stored-energy change over 0.27·H_v (`docs/model.md` §8, seed eq 3.2; as the
     /// quasi-static summary computes it), kg.
     pub fuel_soc_corrected_kg: f64,
     pub mpg_soc_corrected: Option<f64>,

@@ -609,7 +609,7 @@ impl Supervisor {
         };
         let out = vehicle_step(qs, &demand, o.soc, &now);
         // A request beyond what engine and ISA can give: both give their maximum at the
-        // crankshaft speed there is (`MODEL.md` §7), whatever speed the quasi-static converter
+        // crankshaft speed there is (`docs/model.md` §7), whatever speed the quasi-static converter
         // would have run at.
         let saturated = force > 0.0 && (out.torque_unmet > 1e-3 || !out.feasible);
         let w_sat = o.omega_crank.clamp(e.omega_idle, e.omega_max);
@@ -675,7 +675,7 @@ impl Supervisor {
         };
         let engine_on = dec.engine_on;
         // Neutral where the quasi-static model disengages the converter: a running engine at
-        // standstill, or coasting/braking below the lockup speed (it idles, `MODEL.md` §3).
+        // standstill, or coasting/braking below the lockup speed (it idles, `docs/model.md` §3).
         let neutral = engine_on && (standstill || out.tc_state == TcState::Disengaged);
         // Lockup where the quasi-static model locks, held down to `lockup_hysteresis_radps`
         // below idle once engaged; a hybrid stopped with its engine off keeps the clutch engaged.

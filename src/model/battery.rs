@@ -1,5 +1,5 @@
 //! Battery: open-circuit voltage and internal resistance depending on SOC (seed §4.1.3,
-//! eqs 4.24–4.27; `MODEL.md` §6).
+//! eqs 4.24–4.27; `docs/model.md` §6).
 //!
 //! Cell U_o = u0 − u1·(1−SOC), R = r0 + r1·(1−SOC). Pack: U_o·N_s, R·N_s/N_p, Q = N_p·C_cell.
 //! Terminal power P_b (> 0 discharging) = (U_o − R_i·I)·I, so

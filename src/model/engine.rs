@@ -1,5 +1,5 @@
 //! Internal combustion engine: the Willans line scaled by displacement (seed §4.1.1,
-//! eqs 4.4–4.12; `MODEL.md` §4).
+//! eqs 4.4–4.12; `docs/model.md` §4).
 //!
 //! Normalised variables: mean piston speed c_m = S·ω/π (4.5); fuel mean effective pressure
 //! p_ma = 4π·H_v·ṁ_f/(V_d·ω) (4.6); brake mean effective pressure p_me = 4π·T/V_d (4.7).

@@ -1,5 +1,5 @@
 //! Integrated starter/alternator: an electric machine in Willans form scaled by peak power
-//! (seed §4.1.2, eqs 4.13–4.23, and §4.2.2; `MODEL.md` §5).
+//! (seed §4.1.2, eqs 4.13–4.23, and §4.2.2; `docs/model.md` §5).
 //!
 //! Torque envelope: T_max = P_isa/ω_b below base speed, constant power P_isa above, up to the
 //! crankshaft redline; generating mirrors motoring. Losses with torque normalised to the machine:

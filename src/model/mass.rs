@@ -1,4 +1,4 @@
-//! Vehicle mass as a function of the sizing (`MODEL.md` §1, assumed):
+//! Vehicle mass as a function of the sizing (`docs/model.md` §1, assumed):
 //! m = m_glider + m_eng + m_isa + m_batt, m_eng = 50 kg + 40 kg/L·V_d,
 //! m_isa = 10 kg + 0.8 kg/kW·P_isa, m_batt = m_cell·N_s·N_p (ISA and battery 0 when P_isa = 0).
 //! The baseline (2.2 L, 30 kW, 180 × 5 cells of 56 g) weighs 138 + 34 + 50.4 kg over a

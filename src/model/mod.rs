@@ -1,4 +1,4 @@
-//! The quasi-static model of the parallel hybrid drivetrain (seed §4.1, `MODEL.md` §1–6).
+//! The quasi-static model of the parallel hybrid drivetrain (seed §4.1, `docs/model.md` §1–6).
 //!
 //! One file per component, named as the seed names it. Each holds the component's parameter
 //! struct as it appears in a design file (serde, units in the key names) and pure functions of
@@ -15,7 +15,7 @@
 //! | §4.1.6 final drive | 4.34–4.35 | [`final_drive`] |
 //! | `[driveline]` section (final drive + CVT + TC keys) | — | [`driveline`] |
 //! | §4.1.7 vehicle longitudinal dynamics | 4.36–4.39 | [`road`] |
-//! | mass model (`MODEL.md` §1, assumed) | — | [`mass`] |
+//! | mass model (`docs/model.md` §1, assumed) | — | [`mass`] |
 //! | the vehicle assembled from a design | — | [`vehicle`] |
 
 pub mod battery;

@@ -1,4 +1,4 @@
-//! Vehicle longitudinal dynamics and road load (seed §4.1.7, eqs 4.36–4.39; `MODEL.md` §2).
+//! Vehicle longitudinal dynamics and road load (seed §4.1.7, eqs 4.36–4.39; `docs/model.md` §2).
 //!
 //! F_tr = m·a + ½·ρ·C_d·A_f·v̄² + m·g·C_r·cos θ·[v̄ > 0] + m·g·sin θ, θ = atan(grade).
 //! Rotational inertias are neglected in the quasi-static model, as in the seed.

@@ -1,5 +1,5 @@
 //! Torque converter with a minimum-slip lockup clutch, seed §4.1.4 (eqs 4.28–4.30) and §4.2.3
-//! (Kotwicki regression, eqs 4.52–4.57), `MODEL.md` §3.
+//! (Kotwicki regression, eqs 4.52–4.57), `docs/model.md` §3.
 //!
 //! Pump = crankshaft (engine + ISA), turbine = CVT primary. Speeds in rad/s, torques in N·m.
 //! - **locked** (minimum slip): ω_pump = ω_turbine + Δω_slip·sign(T), torque passes unchanged up to

@@ -1,5 +1,5 @@
 //! The vehicle assembled from a [`Design`], and one quasi-static step of its drivetrain
-//! (`MODEL.md` §2–7): from the cycle's demand at the wheels back to the crankshaft for a chosen
+//! (`docs/model.md` §2–7): from the cycle's demand at the wheels back to the crankshaft for a chosen
 //! CVT ratio, then forward from a chosen engine torque through the ISA, battery, torque
 //! converter, CVT and final drive to the wheels, with friction brakes for what is left.
 //!
