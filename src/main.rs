@@ -16,7 +16,7 @@ use hevx::trace::{write_table, Table};
 #[derive(Parser)]
 #[command(
     name = "hevx",
-    version,
+    version = hevx_version(),
     about = "Design-space explorer for parallel hybrid electric vehicles"
 )]
 struct Cli {
@@ -55,7 +55,9 @@ enum Command {
     /// the driveline resonances beside seed Table B.2.
     DriveTable(hevx::dynamic::cli::DriveTableArgs),
     /// Run a design-space sweep (a sweep file), writing one Parquet part per chunk of designs;
-    /// resumable, shardable, stoppable with Ctrl-C after the chunk in progress.
+    /// resumable and shardable (shards may share one output folder). SIGINT or SIGTERM finish
+    /// the chunk in progress and exit 75 ("interrupted, resume me"); a second signal stops at
+    /// once, leaving only complete parts.
     Sweep {
         /// Sweep file (TOML).
         file: PathBuf,
@@ -68,9 +70,15 @@ enum Command {
         /// Output folder (default: results/<sweep file stem>).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Take a deterministic share K of N (1-based), e.g. 2/8 for a Slurm array task.
+        /// Take a deterministic share K of N (1-based), e.g. 2/8; or `auto`: from a Slurm job
+        /// array (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_COUNT, SLURM_ARRAY_TASK_MIN) or a
+        /// Kubernetes Indexed Job (JOB_COMPLETION_INDEX, with --shard-count).
         #[arg(long)]
         shard: Option<String>,
+        /// Number of shards with `--shard auto` where the environment does not say it
+        /// (a Kubernetes Indexed Job's completions).
+        #[arg(long)]
+        shard_count: Option<usize>,
         /// Carry on after the last complete part of an earlier run.
         #[arg(long)]
         resume: bool,
@@ -111,7 +119,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Join the parts of sweep output folders (the shards of one sweep) into one Parquet file.
+    /// Join the parts of sweep output folders (the shards of one sweep, in one folder or a
+    /// folder each) into one Parquet file; refuses a set that misses designs or mixes inputs.
     Merge {
         /// Output folders of `hevx sweep`.
         #[arg(required = true)]
@@ -119,6 +128,13 @@ enum Command {
         /// The merged Parquet file.
         #[arg(long)]
         out: PathBuf,
+        /// Merge what is there when shards or chunks are missing (said, and recorded in the
+        /// file's `missing` metadata).
+        #[arg(long)]
+        allow_partial: bool,
+        /// Print the merge report as JSON.
+        #[arg(long)]
+        json: bool,
     },
     /// List the GPU adapters wgpu sees, with backend, device type and limits.
     Adapters {
@@ -238,9 +254,18 @@ impl OptimalArgs {
     }
 }
 
+/// Exit status of a sweep stopped by SIGINT or SIGTERM: "interrupted, resume me" (sysexits'
+/// EX_TEMPFAIL). Its parts are complete; `--resume` carries on.
+const EXIT_INTERRUPTED: u8 = 75;
+
+fn hevx_version() -> &'static str {
+    static LABEL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    LABEL.get_or_init(hevx::provenance::label)
+}
+
 fn main() -> ExitCode {
     match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
@@ -248,8 +273,35 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> Result<()> {
-    match cli.command {
+fn run(cli: Cli) -> Result<ExitCode> {
+    if let Command::Sweep {
+        file,
+        backend,
+        fallback_adapter,
+        out,
+        shard,
+        shard_count,
+        resume,
+        limit,
+        json,
+    } = cli.command
+    {
+        return cmd_sweep(
+            &file,
+            backend,
+            fallback_adapter,
+            out,
+            (shard, shard_count),
+            resume,
+            limit,
+            json,
+        );
+    }
+    run_other(cli.command).map(|()| ExitCode::SUCCESS)
+}
+
+fn run_other(command: Command) -> Result<()> {
+    match command {
         Command::Cycles { json } => cmd_cycles(json),
         Command::Simulate {
             design,
@@ -260,25 +312,7 @@ fn run(cli: Cli) -> Result<()> {
             trace,
         } => cmd_simulate(&design, &cycle, &controller, &optimal.params(), json, trace),
         Command::Adapters { json } => hevx::gpu::cli::adapters(json),
-        Command::Sweep {
-            file,
-            backend,
-            fallback_adapter,
-            out,
-            shard,
-            resume,
-            limit,
-            json,
-        } => cmd_sweep(
-            &file,
-            backend,
-            fallback_adapter,
-            out,
-            shard,
-            resume,
-            limit,
-            json,
-        ),
+        Command::Sweep { .. } => unreachable!("handled in run"),
         Command::Perf { design, json } => hevx::perf::perf_cli(&design, json),
         Command::Pareto {
             file,
@@ -295,9 +329,26 @@ fn run(cli: Cli) -> Result<()> {
             plot.as_deref(),
             json,
         ),
-        Command::Merge { dirs, out } => {
-            let n = hevx::sweep::merge(&dirs, &out)?;
-            println!("{n} designs merged into {}", out.display());
+        Command::Merge {
+            dirs,
+            out,
+            allow_partial,
+            json,
+        } => {
+            let r = hevx::sweep::merge(&dirs, &out, allow_partial)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!(
+                    "{} of {} designs merged into {} ({} shards, {} parts, fingerprint {})",
+                    r.designs_merged,
+                    r.designs_total,
+                    out.display(),
+                    r.shards,
+                    r.parts,
+                    r.fingerprint
+                );
+            }
             Ok(())
         }
         Command::Drive(args) => hevx::dynamic::cli::run(args),
@@ -729,13 +780,17 @@ fn cmd_sweep(
     backend: Backend,
     fallback_adapter: bool,
     out: Option<PathBuf>,
-    shard: Option<String>,
+    (shard, shard_count): (Option<String>, Option<usize>),
     resume: bool,
     limit: Option<usize>,
     json: bool,
-) -> Result<()> {
+) -> Result<ExitCode> {
     let sweep = hevx::sweep::Sweep::from_file(file)?;
-    let shard = shard.as_deref().map(hevx::sweep::parse_shard).transpose()?;
+    let shard = match shard.as_deref() {
+        Some(s) => hevx::sweep::Shard::parse(s, shard_count)?,
+        None if shard_count.is_some() => anyhow::bail!("--shard-count: only with --shard auto"),
+        None => hevx::sweep::Shard::WHOLE,
+    };
     let out = out.unwrap_or_else(|| {
         PathBuf::from("results").join(
             file.file_stem()
@@ -746,21 +801,26 @@ fn cmd_sweep(
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     {
         let stop = stop.clone();
-        // A second Ctrl-C kills at once; parts are written atomically either way.
+        // SIGINT, SIGTERM (Slurm, scancel, Kubernetes) and SIGHUP: finish the chunk in
+        // progress; a second signal quits at once. Parts are written atomically either way.
         let _ = ctrlc::set_handler(move || {
             if stop.swap(true, std::sync::atomic::Ordering::SeqCst) {
-                std::process::exit(130);
+                eprintln!("stopping now; complete parts are kept, resume with --resume");
+                std::process::exit(i32::from(EXIT_INTERRUPTED));
             }
-            eprintln!("stopping after the chunk in progress (Ctrl-C again to quit now); resume with --resume");
+            eprintln!(
+                "stopping after the chunk in progress (signal again to quit now); resume with --resume"
+            );
         });
     }
     eprintln!(
-        "{}: {} designs x {} cycles, controller {}, chunks of {}",
+        "{}: {} designs x {} cycles, controller {}, chunks of {}, shard {}",
         file.display(),
         sweep.len(),
         sweep.cycles.len(),
         sweep.controller,
-        sweep.chunk_designs
+        sweep.chunk_designs,
+        shard.label()
     );
     let opts = hevx::sweep::RunOptions {
         backend,
@@ -776,24 +836,27 @@ fn cmd_sweep(
         println!("{}", serde_json::to_string_pretty(&s)?);
     } else {
         println!(
-            "{} of {} chunks written ({} already there), {} designs of {} in this shard, {:.1} s, {} -> {}",
+            "{} of {} chunks written ({} already there, {} recomputed), {} designs of {} in shard {}, {:.1} s, {} -> {}",
             s.chunks_written,
             s.chunks,
             s.chunks_skipped,
+            s.chunks_recomputed,
             s.designs_this_shard,
             s.designs_total,
+            s.shard,
             s.wall_s,
             s.backend,
             s.out.display()
         );
     }
     if s.interrupted {
-        anyhow::bail!(
-            "interrupted: {} chunks left; run again with --resume",
+        eprintln!(
+            "interrupted: {} chunks left; run again with --resume (exit {EXIT_INTERRUPTED})",
             s.chunks - s.chunks_written - s.chunks_skipped
         );
+        return Ok(ExitCode::from(EXIT_INTERRUPTED));
     }
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
 /// `n` random sizings (seeded) and the named cycles, for `bench` and `validate`.

@@ -16,6 +16,11 @@ pub const CHARGE_SUSTAINING_TOL: f64 = 0.01;
 /// Efficiency assumed for turning fuel into stored charge in the SOC correction (engine 30 % ×
 /// generator 90 %, `docs/model.md` §8).
 pub const SOC_CORRECTION_EFFICIENCY: f64 = 0.27;
+/// Fuel with the battery's stored-energy change `stored_j` (> 0 discharged) charged as the fuel
+/// that would restore it at [`SOC_CORRECTION_EFFICIENCY`] (seed eq 3.2), kg.
+pub fn soc_corrected_fuel_kg(fuel_kg: f64, stored_j: f64, lhv_j_per_kg: f64) -> f64 {
+    fuel_kg + stored_j / (SOC_CORRECTION_EFFICIENCY * lhv_j_per_kg)
+}
 /// Wheel torque left unmet below which a step still counts as following the cycle, N·m.
 pub const UNMET_TOL_NM: f64 = 0.5;
 
@@ -240,7 +245,7 @@ pub fn simulate(
         0.0
     };
     let stored = e.battery_internal_j;
-    let corrected_kg = fuel_kg + stored / (SOC_CORRECTION_EFFICIENCY * vehicle.engine.lhv_j_per_kg);
+    let corrected_kg = soc_corrected_fuel_kg(fuel_kg, stored, vehicle.engine.lhv_j_per_kg);
     let summary = Summary {
         design: vehicle.name.clone(),
         cycle: cycle.name.clone(),

@@ -188,7 +188,7 @@ fn killed_and_resumed_equals_uninterrupted_and_shards_merge() {
                 .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         }
         // Without --resume an existing output is refused.
-        if killed.join("manifest.json").exists() {
+        if killed.join("manifest-shard-0001-of-0001.json").exists() {
             let o = run(&[
                 "sweep",
                 s,
@@ -303,15 +303,15 @@ fn parts_have_the_results_schema() {
     assert_eq!(df.height(), 4);
     for c in [
         "design_id",
-        "engine.displacement_l",
-        "battery.strings",
+        "engine_displacement_l",
+        "battery_strings",
         "mass_kg",
         "udds_fuel_kg",
         "udds_mpg",
         "udds_l_per_100km",
         "udds_soc_final",
         "udds_delta_e_over_fuel",
-        "udds_lambda0",
+        "udds_lambda0_kg",
         "udds_converged",
         "udds_unmet_demand_s",
         "hwfet_mpg",
@@ -349,14 +349,14 @@ fn parts_have_the_results_schema() {
         .unwrap();
     assert!((c - 1.0 / (0.55 / u + 0.45 / h)).abs() < 1e-12);
     // Grid order: the last axis varies fastest.
-    let s = df.column("battery.strings").unwrap().f64().unwrap();
+    let s = df.column("battery_strings").unwrap().f64().unwrap();
     assert_eq!((s.get(0), s.get(1)), (Some(1.0), Some(5.0)));
     // File metadata names the sweep and the backend.
     let part = hevx::sweep::parts(&out).unwrap()[0].clone();
     let bytes = std::fs::read(&part).unwrap();
     let text = String::from_utf8_lossy(&bytes);
     assert!(
-        text.contains("sweep_hash")
+        text.contains("fingerprint")
             && text.contains("sweep_text")
             && text.contains("CPU reference")
     );

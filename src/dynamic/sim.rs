@@ -588,7 +588,7 @@ fn summarise(
     let mpg = |l: f64| (l > 0.0).then(|| miles / (l / L_PER_GAL));
     let delta_e = x[ix::E_BATT];
     let stored = x[ix::E_CHEM];
-    let corrected = fuel_kg + stored / (crate::sim::SOC_CORRECTION_EFFICIENCY * e.lhv_j_per_kg);
+    let corrected = crate::sim::soc_corrected_fuel_kg(fuel_kg, stored, e.lhv_j_per_kg);
     let t = &rec.time_s;
     let vv = &rec.speed_mps;
     let g = v.qs.road.gravity_m_s2;

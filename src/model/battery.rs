@@ -132,6 +132,14 @@ pub fn battery_current_dsoc(b: &Battery, soc: f64, p_batt: f64) -> f64 {
     -(i * b.ocv_slope_v + i * i * b.resistance_slope_ohm) / root
 }
 
+/// Change of the energy stored in the pack between two states of charge, J (> 0 when
+/// `soc_to < soc_from`, i.e. discharged): ∫U_o·I dt with I = −Q·dSOC/dt (eq 4.24) is
+/// Q·∫_{soc_to}^{soc_from} U_o(s) ds, exact for the linear U_o of eq 4.26: the charge moved
+/// times the open-circuit voltage at the mean SOC.
+pub fn battery_stored_energy_change_j(b: &Battery, soc_from: f64, soc_to: f64) -> f64 {
+    b.capacity_c * (soc_from - soc_to) * battery_ocv(b, 0.5 * (soc_from + soc_to))
+}
+
 /// dSOC/dt for a current, 1/s.
 pub fn battery_soc_rate(b: &Battery, current: f64) -> f64 {
     -current / b.capacity_c

@@ -1,0 +1,300 @@
+//! Merging the parts of a sweep into one Parquet file: only a complete set from one set of
+//! inputs — every design of every shard exactly once, each part the one its shard recorded —
+//! unless a partial merge is asked for, which then says and records what is missing.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use polars::prelude::*;
+
+use crate::error::{HevxError, Result};
+
+use super::run::{manifests_in, parts, read_manifest, verify_part, Manifest};
+use super::shard::Shard;
+
+/// What a merge wrote.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct MergeReport {
+    pub designs_merged: usize,
+    pub designs_total: usize,
+    pub shards: usize,
+    pub parts: usize,
+    /// What is missing (a partial merge), one entry per shard or chunk.
+    pub missing: Vec<String>,
+    pub fingerprint: String,
+    pub out: PathBuf,
+}
+
+/// Reads a part (or any Parquet file) with its key-value metadata.
+pub fn read_part(path: &Path) -> Result<(DataFrame, BTreeMap<String, String>)> {
+    let bad = |e: PolarsError| {
+        HevxError::Invalid(format!(
+            "{}: not a readable Parquet file: {e}",
+            path.display()
+        ))
+    };
+    let f = std::fs::File::open(path).map_err(|e| HevxError::io(path, e))?;
+    let mut reader = ParquetReader::new(f);
+    let meta: BTreeMap<String, String> = reader
+        .get_metadata()
+        .map_err(bad)?
+        .key_value_metadata()
+        .iter()
+        .flatten()
+        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+        .collect();
+    let df = reader.finish().map_err(bad)?;
+    Ok((df, meta))
+}
+
+/// Joins the parts of one sweep (one folder holding every shard, or a folder per shard) into
+/// one Parquet file sorted by `design_id`. Refuses folders of other sweeps or inputs, a shard
+/// given twice, parts that are not the ones their shard recorded, and — unless
+/// `allow_partial` — a set that does not cover every design of the sweep.
+pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeReport> {
+    // Every shard manifest of every folder, with the folder it is in.
+    let mut found: Vec<(PathBuf, PathBuf, Manifest)> = Vec::new();
+    let mut seen_paths = BTreeSet::new();
+    for d in dirs {
+        let list = manifests_in(d)?;
+        if list.is_empty() {
+            return Err(HevxError::Invalid(format!(
+                "{}: no shard manifest (manifest-shard-*.json): not the output folder of \
+                 `hevx sweep`",
+                d.display()
+            )));
+        }
+        for (_, path) in list {
+            let canon = std::fs::canonicalize(&path).unwrap_or(path.clone());
+            let m = read_manifest(&path)?;
+            if !seen_paths.insert(canon) {
+                return Err(HevxError::Invalid(format!(
+                    "shard {} ({}) is given more than once (the same folder twice?)",
+                    m.shard().label(),
+                    path.display()
+                )));
+            }
+            found.push((d.clone(), path, m));
+        }
+    }
+    let (_, first_path, first) = &found[0];
+    for (_, path, m) in &found[1..] {
+        if m.fingerprint != first.fingerprint {
+            let changed = m.fingerprint_inputs.changes_from(&first.fingerprint_inputs);
+            return Err(HevxError::Invalid(format!(
+                "{} holds parts of another sweep, or of the same sweep from other inputs, than \
+                 {} ({} differ); refusing to merge",
+                path.display(),
+                first_path.display(),
+                changed.join(", ")
+            )));
+        }
+        if m.shard_count != first.shard_count {
+            return Err(HevxError::Invalid(format!(
+                "{} is shard {} of a sweep split {} ways, {} of one split {} ways; refusing to \
+                 merge shards of two splits",
+                path.display(),
+                m.shard().label(),
+                m.shard_count,
+                first_path.display(),
+                first.shard_count
+            )));
+        }
+    }
+    let mut by_shard: BTreeMap<usize, (PathBuf, PathBuf, Manifest)> = BTreeMap::new();
+    for (d, path, m) in found.iter().cloned() {
+        let k = m.shard_number;
+        if let Some((_, other, _)) = by_shard.get(&k) {
+            return Err(HevxError::Invalid(format!(
+                "shard {} appears more than once: {} and {}",
+                m.shard().label(),
+                other.display(),
+                path.display()
+            )));
+        }
+        by_shard.insert(k, (d, path, m));
+    }
+
+    let count = first.shard_count;
+    let total = first.designs_total;
+    let cd = first.chunk_designs.max(1);
+    let mut missing = Vec::new();
+    let mut frames = Vec::new();
+    let mut listed: BTreeSet<PathBuf> = BTreeSet::new();
+    let mut backends = BTreeSet::new();
+    let mut adapters = BTreeSet::new();
+    let mut sweep_text = None;
+    for number in 1..=count {
+        let shard = Shard {
+            index: number - 1,
+            count,
+        };
+        let Some((dir, _, m)) = by_shard.get(&number) else {
+            missing.push(format!(
+                "shard {} (not run: no {})",
+                shard.label(),
+                shard.manifest_name()
+            ));
+            continue;
+        };
+        let designs = shard.designs(total);
+        for chunk in 0..m.chunks() {
+            let want = Shard::chunk_positions(chunk, cd, designs);
+            let what = || {
+                format!(
+                    "shard {} chunk {chunk} (designs {}–{})",
+                    shard.label(),
+                    shard.design_id(want.start),
+                    shard.design_id(want.end - 1)
+                )
+            };
+            let Some(rec) = m.parts.get(&chunk) else {
+                missing.push(format!("{}: not computed", what()));
+                continue;
+            };
+            let path = dir.join(&rec.file);
+            listed.insert(std::fs::canonicalize(&path).unwrap_or(path.clone()));
+            if let Err(why) = verify_part(dir, rec, shard) {
+                missing.push(format!("{}: {} {why}", what(), path.display()));
+                continue;
+            }
+            if rec.first_position != want.start || rec.designs < want.len() {
+                missing.push(format!(
+                    "{}: {} holds {} of its {} designs (an earlier --limit)",
+                    what(),
+                    path.display(),
+                    rec.designs,
+                    want.len()
+                ));
+                continue;
+            }
+            let (df, meta) = read_part(&path)?;
+            if meta.get("fingerprint") != Some(&first.fingerprint) {
+                return Err(HevxError::Invalid(format!(
+                    "{}: its fingerprint ({}) is not its shard's ({}); refusing to merge",
+                    path.display(),
+                    meta.get("fingerprint").map_or("none", |s| s.as_str()),
+                    first.fingerprint
+                )));
+            }
+            backends.extend(meta.get("backend").cloned());
+            adapters.extend(meta.get("adapter").cloned());
+            if sweep_text.is_none() {
+                sweep_text = meta.get("sweep_text").cloned();
+            }
+            frames.push(df);
+        }
+    }
+    // Part files no manifest records: copied in, or left between a write and its record.
+    for d in by_shard
+        .values()
+        .map(|(d, _, _)| d)
+        .collect::<BTreeSet<_>>()
+    {
+        for p in parts(d)? {
+            let canon = std::fs::canonicalize(&p).unwrap_or(p.clone());
+            if !listed.contains(&canon) {
+                let why = format!(
+                    "{}: not recorded in any shard manifest (copied in, or left by an \
+                     interrupted run: `hevx sweep … --resume` recomputes it; otherwise remove it)",
+                    p.display()
+                );
+                if !allow_partial {
+                    return Err(HevxError::Invalid(format!("{why}; refusing to merge")));
+                }
+                eprintln!("warning: ignoring {why}");
+            }
+        }
+    }
+    let mut all = stack(frames)?;
+    let merged = all.height();
+    if !missing.is_empty() {
+        let list = summarise(&missing);
+        if !allow_partial {
+            return Err(HevxError::Invalid(format!(
+                "{}: not written: the parts hold {merged} of the sweep's {total} designs; \
+                 missing: {list}; resume the sweep (`hevx sweep … --resume`) or pass \
+                 --allow-partial to merge what is there",
+                out.display()
+            )));
+        }
+        eprintln!("warning: partial merge, {merged} of {total} designs; missing: {list}");
+    }
+    if merged == 0 {
+        return Err(HevxError::Invalid(format!(
+            "{}: not written: no complete part to merge",
+            out.display()
+        )));
+    }
+    let n_unique = all
+        .column("design_id")
+        .and_then(|c| c.n_unique())
+        .map_err(|e| HevxError::Invalid(e.to_string()))?;
+    if n_unique != merged {
+        return Err(HevxError::Invalid(format!(
+            "{} designs appear more than once across the folders (the same shard twice?)",
+            merged - n_unique
+        )));
+    }
+    let join = |s: &BTreeSet<String>| s.iter().cloned().collect::<Vec<_>>().join("; ");
+    let meta: Vec<(String, String)> = [
+        ("hevx_version", first.hevx_version.clone()),
+        ("hevx_commit", first.hevx_commit.clone()),
+        ("merged_by", crate::provenance::label()),
+        ("fingerprint", first.fingerprint.clone()),
+        ("fingerprint_inputs", first.fingerprint_inputs.to_json()),
+        ("sweep_file", first.sweep_file.clone()),
+        ("sweep_text", sweep_text.unwrap_or_default()),
+        ("controller", first.controller.clone()),
+        ("cycles", first.cycles.join(",")),
+        ("backend", join(&backends)),
+        ("adapter", join(&adapters)),
+        ("shard_count", count.to_string()),
+        ("designs_total", total.to_string()),
+        ("designs_merged", merged.to_string()),
+        ("missing", missing.join("; ")),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    crate::trace::atomic_write(out, |f| {
+        let kv = Some(KeyValueMetadata::from_static(meta.clone()));
+        ParquetWriter::new(f)
+            .with_key_value_metadata(kv)
+            .finish(&mut all)
+            .map(|_| ())
+            .map_err(std::io::Error::other)
+    })?;
+    Ok(MergeReport {
+        designs_merged: merged,
+        designs_total: total,
+        shards: by_shard.len(),
+        parts: listed.len(),
+        missing,
+        fingerprint: first.fingerprint.clone(),
+        out: out.to_path_buf(),
+    })
+}
+
+fn stack(frames: Vec<DataFrame>) -> Result<DataFrame> {
+    let mut it = frames.into_iter();
+    let Some(mut all) = it.next() else {
+        return Ok(DataFrame::empty());
+    };
+    for df in it {
+        all.vstack_mut(&df)
+            .map_err(|e| HevxError::Invalid(format!("parts do not share a schema: {e}")))?;
+    }
+    all.sort(["design_id"], SortMultipleOptions::default())
+        .map_err(|e| HevxError::Invalid(e.to_string()))
+}
+
+/// The first entries of a list of what is missing, and how many more.
+fn summarise(missing: &[String]) -> String {
+    const SHOWN: usize = 12;
+    let mut s = missing[..missing.len().min(SHOWN)].join("; ");
+    if missing.len() > SHOWN {
+        s.push_str(&format!("; and {} more", missing.len() - SHOWN));
+    }
+    s
+}
