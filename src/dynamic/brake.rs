@@ -1,6 +1,8 @@
 //! Brake-by-wire (seed §4.2.6, eqs 4.63–4.64): the friction brake torque follows its request as
 //! a first-order system; the tractive force is (T_wh − T_brk)/R_wh while the vehicle moves, and at
 //! standstill the brakes hold up to their torque (no rolling back).
+//!
+//! `docs/model.md` §10.1 (brake-by-wire).
 
 use serde::{Deserialize, Serialize};
 

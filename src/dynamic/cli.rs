@@ -1,5 +1,7 @@
 //! The `hevx drive` and `hevx drive-table` commands (wired into `main.rs` as
 //! `Drive(DriveArgs)` and `DriveTable(DriveTableArgs)`).
+//!
+//! `docs/model.md` §10 (the dynamic model's commands).
 
 use std::path::PathBuf;
 

@@ -2,6 +2,8 @@
 //! ratio follows its request as a first-order system, and two lumped inertias — J2 (TC turbine
 //! and primary pulley) and J3 (secondary pulley, final drive and wheels) — carry the torques.
 //!
+//! `docs/model.md` §10.1 (CVT) and §10.2 (rigid belt).
+//!
 //! The push belt is rigid here, ω_t = r·ω_s (eq 4.31), so J2 and J3 move as one degree of freedom
 //! and the primary-pulley torque T_cvt,p is the constraint torque between them (the seed keeps
 //! ω_t and ω_cvt,s as separate states; with a rigid belt they are not independent). With the

@@ -4,6 +4,8 @@
 //! the speed error changes sign; hevx also stops integrating while the output is saturated in
 //! the direction of the error (conditional integration).
 //!
+//! `docs/model.md` §10.1 (driver) and §10.2 (units of the gains, feed-forward).
+//!
 //! The seed does not give the units of its gains; hevx takes the error in m/s, so full pedal is
 //! reached at a 3.7 m/s error by the proportional term alone (assumed). hevx adds a feed-forward
 //! term — the pedal that would give the speed command's own tractive force (m·a + road load) —

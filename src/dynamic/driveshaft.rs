@@ -1,5 +1,7 @@
 //! Compliant driveshaft with its nonlinear damper (seed §4.2.5, eqs 4.61–4.62).
 //!
+//! `docs/model.md` §10.1 (driveshaft) and §10.2 (damper on the twist rate, lumped damping).
+//!
 //! dT_wh/dt = K_ds·(ω_ds − ω_wh) (4.61), with ω_ds = ω_s/r_fd the final-drive output speed and
 //! ω_wh = V/R_wh the wheel speed (no tyre slip). The seed writes the damper of eq 4.62 on the
 //! driveshaft speed itself, T_fd = T_wh + D1·ω_ds + D2·ω_ds². Taken literally that is a drag of

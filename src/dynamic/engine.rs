@@ -2,6 +2,9 @@
 //! lag, intake-manifold filling and emptying, torque production with the 2π/ω_e delay and the
 //! crankshaft.
 //!
+//! `docs/model.md` §10.1 (engine equations) and §10.2 (coefficients T0–T9, M1–M4, the
+//! manifold-pressure limit), built on §4.
+//!
 //! - ETB, eq 4.40: τ_etb·dṁ_th/dt = −ṁ_th + ṁ_th,req ([`throttle_flow_rate`]).
 //! - Manifold-pressure limit, eq 4.41: the flow entering the manifold is
 //!   min(ṁ_th, ṁ_th,limit(p_m)) ([`throttle_flow_limit`]); hevx takes the limit as compressible

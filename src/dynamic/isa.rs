@@ -3,6 +3,8 @@
 //! below base speed, constant power above, nothing beyond the redline; [`isa_max_torque`]).
 //! Electrical power and battery current are the quasi-static ones ([`isa_electrical_power`],
 //! [`crate::model::battery::battery_current`]): the battery "remains the same" (seed §4.2).
+//!
+//! `docs/model.md` §10.1 (ISA), with §5–§6.
 
 use serde::{Deserialize, Serialize};
 

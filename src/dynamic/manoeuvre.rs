@@ -1,5 +1,7 @@
 //! Manoeuvres of seed Appendices A and B, and drive cycles, as speed commands for the driver.
 //!
+//! `docs/model.md` §10.2 (manoeuvres).
+//!
 //! | name | what | seed |
 //! |---|---|---|
 //! | `hard-accel` | steep ramp to a speed the vehicle cannot reach (full pedal) for 100 s, the ISA switched off at a quarter mile until braking, then a steep ramp to 0 at 100 s (full brake) | App. B.2, Fig. B.1 |

@@ -1,6 +1,8 @@
 //! The low-frequency dynamic drivetrain model and the driveability metrics (seed §4.2, §3.4,
 //! §5.2 and Appendices A–B).
 //!
+//! `docs/model.md` §10 (the dynamic model) and §8 (driveability).
+//!
 //! The quasi-static model ([`crate::model`]) cannot show driveability: it has no dynamics but the
 //! vehicle's. This module is the seed's second model of the same drivetrain — actuators with
 //! first- or second-order dynamics, saturations and the nonlinearities of the torque converter

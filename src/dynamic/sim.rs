@@ -2,6 +2,8 @@
 //! march (driver and supervisor every control period, the model by RK4 at the integrator step),
 //! the per-step trace, and the summary with fuel, performance and driveability metrics.
 //!
+//! `docs/model.md` §10.1 (integrator, states) and §8 (the metrics it reports).
+//!
 //! **Integrator.** Classical fourth-order Runge–Kutta at a fixed step of 1 ms (baseline). The
 //! fastest dynamics are the ISA's 10 ms time constant, the minimum-slip controller's 50 ms and
 //! the driveline's resonances below 10 Hz (≤ 63 rad/s): h·|λ| ≤ 0.1, far inside RK4's stability

@@ -2,6 +2,8 @@
 //! into the six inputs of the model, using the quasi-static controllers (`engine-only`, `rules`)
 //! for the energy management so that both models are driven by the same rules.
 //!
+//! `docs/model.md` §10.2 (supervisor, rate limits).
+//!
 //! Every control period (10 ms):
 //! 1. The pedal u ∈ [−1, 1] becomes a tractive-force request at the wheels: u·F_max(V) for the
 //!    accelerator, F_max the largest force engine and ISA can give at this speed

@@ -4,6 +4,8 @@
 //! torque ±50 N·m/s, CVT ratio ±0.025 1/s), and with the seed's "promising" combination of
 //! Table 5.3 (air +0.05 kg/s², ISA +100/−50 N·m/s, brake +500 N·m/s). One row per case, the
 //! metrics as columns, the seed's values beside them. The rows run in parallel.
+//!
+//! `docs/model.md` §10.2 (rate limits) and §9 (the seed's Table 5.2).
 
 use rayon::prelude::*;
 use serde::Serialize;

@@ -1,6 +1,8 @@
 //! Torque converter with the minimum-slip lockup clutch in every mode (seed §4.2.3,
 //! eqs 4.52–4.57).
 //!
+//! `docs/model.md` §10.1 (torque converter, lockup clutch) and §10.2 (overrun).
+//!
 //! - **Forward** (ω_p ≥ ω_t): multiplication and coupling modes of the Kotwicki regression, as in
 //!   the quasi-static model ([`torque_converter_open_torques`], eqs 4.52–4.54).
 //! - **Overrun** (ω_t > ω_p, eq 4.57): T_p = T_t = d1·ω_p² + d2·ω_p·ω_t + d3·ω_t². The seed gives

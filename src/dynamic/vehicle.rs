@@ -2,6 +2,8 @@
 //! the state, and one fixed step of the integrator; with the longitudinal vehicle of seed
 //! §4.1.7 (eq 4.36) and the tractive force of eq 4.64.
 //!
+//! `docs/model.md` §10.1 (equations and states), with §2 (road load).
+//!
 //! ## State (SI)
 //!
 //! | index | state | equation |

@@ -1,6 +1,8 @@
 //! Continuously variable transmission, seed §4.1.5, eqs 4.31–4.33: a push-belt CVT with constant
 //! efficiency. r = ω_p/ω_s within [r_min, r_max]; T_p = T_s/(r·η_cvt) when driving,
 //! T_s·η_cvt/r when the wheels drive the engine side.
+//!
+//! `docs/model.md` §3 (driveline: CVT).
 
 /// CVT parameters (the `[driveline]` keys `cvt_ratio_min`, `cvt_ratio_max`, `cvt_efficiency`).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,5 +1,7 @@
 //! The `[driveline]` section of a design file: final drive (seed §4.1.6), CVT (§4.1.5) and the
 //! torque converter with its lockup clutch (§4.1.4, §4.2.3). Builds the three components.
+//!
+//! `docs/model.md` §3 (driveline: its design-file keys).
 
 use serde::{Deserialize, Serialize};
 

@@ -1,6 +1,8 @@
 //! Final drive (differential), seed §4.1.6, eqs 4.34–4.35: a gear set with constant ratio and
 //! efficiency. Speeds: ω_s = r_fd·ω_w (CVT secondary from the wheel). Torques:
 //! T_s = T_w/(r_fd·η_fd) when the wheel torque is positive (driving), T_w·η_fd/r_fd otherwise.
+//!
+//! `docs/model.md` §3 (driveline: final drive).
 
 /// Final-drive parameters (the `[driveline]` keys `final_drive_ratio`, `final_drive_efficiency`).
 #[derive(Debug, Clone, Copy, PartialEq)]
