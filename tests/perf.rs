@@ -55,7 +55,7 @@ fn baseline_metrics_beside_the_seed() {
         m.stop_60_0_m
     );
     // Without the traction limit (μ large), the envelope tests/dynamic.rs integrates by
-    // explicit Euler (README: 6.69 s).
+    // explicit Euler (docs/validation.md §6: 6.69 s).
     let free = PerfParams {
         friction_coefficient: 100.0,
         ..PerfParams::default()
