@@ -246,6 +246,20 @@ const IGNORED_HEADERS: &[&str] = &["road_type", "cycRoadType"];
 /// Largest accepted |grade| (rise/run); larger values are almost surely percent.
 const MAX_ABS_GRADE: f64 = 1.0;
 
+/// Most samples a cycle may have. The optimal controllers tabulate each step's candidate
+/// controls before they plan: up to ratios·(torques + 1) + ratios candidates of 40 bytes, 21.8 kB
+/// a step at the default 16 × 32 grid, so a cycle at this bound needs about 2.2 GB (a 10⁶-sample
+/// cycle would need 22 GB). 100 000 samples are 27.8 h at 1 Hz or 2.8 h at 10 Hz; the longest
+/// built-in cycle (FTP-75) has 2475.
+pub const MAX_CYCLE_SAMPLES: usize = 100_000;
+
+/// Highest accepted speed, m/s (360 km/h): above it no road vehicle of the model can follow.
+pub const MAX_SPEED_MPS: f64 = 100.0;
+
+/// Largest accepted |acceleration| between two samples, m/s² (about 2 g; the hardest standard
+/// cycle, US06, reaches 3.8 m/s²): beyond it a speed trace is a unit or time-column mistake.
+pub const MAX_ABS_ACCEL_MPS2: f64 = 20.0;
+
 /// What a CSV column holds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Role {
@@ -299,28 +313,85 @@ fn cycle_error(file: &Path, line: usize, message: String) -> HevxError {
     }
 }
 
+/// The fields of one CSV line, each trimmed of surrounding whitespace and, when it is quoted
+/// (`"1.5"`, `"time_s"`), of its quotes (a doubled quote inside stands for one quote; a comma
+/// inside quotes belongs to the field). Err for a quote left open.
+fn split_fields(line: &str) -> std::result::Result<Vec<String>, String> {
+    let mut fields = Vec::new();
+    let mut chars = line.chars().peekable();
+    loop {
+        let mut field = String::new();
+        while chars.peek().is_some_and(|c| *c != ',' && c.is_whitespace()) {
+            chars.next();
+        }
+        if chars.peek() == Some(&'"') {
+            chars.next();
+            loop {
+                match chars.next() {
+                    Some('"') if chars.peek() == Some(&'"') => {
+                        chars.next();
+                        field.push('"');
+                    }
+                    Some('"') => break,
+                    Some(c) => field.push(c),
+                    None => return Err(format!("a quoted field is not closed in `{line}`")),
+                }
+            }
+            let mut rest = String::new();
+            while let Some(&c) = chars.peek() {
+                if c == ',' {
+                    break;
+                }
+                rest.push(c);
+                chars.next();
+            }
+            if !rest.trim().is_empty() {
+                return Err(format!(
+                    "text `{}` after the closing quote of `\"{field}\"` in `{line}`",
+                    rest.trim()
+                ));
+            }
+            fields.push(field.trim().to_string());
+        } else {
+            while let Some(&c) = chars.peek() {
+                if c == ',' {
+                    break;
+                }
+                field.push(c);
+                chars.next();
+            }
+            fields.push(field.trim().to_string());
+        }
+        if chars.next().is_none() {
+            return Ok(fields);
+        }
+    }
+}
+
 /// The parsed header line of a cycle CSV.
-struct Header<'a> {
-    /// Column names as written (trimmed).
-    names: Vec<&'a str>,
+struct Header {
+    /// Column names as written (trimmed, unquoted).
+    names: Vec<String>,
     /// What each column holds.
     roles: Vec<Role>,
     /// Index of the time column.
     time_col: usize,
+    /// Index of the speed column.
+    speed_col: usize,
     /// Factor from the speed column's unit to m/s.
     speed_factor: f64,
 }
 
 /// Parses line 1: every column known, no role twice, a time and a speed column present.
-fn parse_header<'a>(header_line: &'a str, file: &Path) -> Result<Header<'a>> {
+fn parse_header(header_line: &str, file: &Path) -> Result<Header> {
     let err = |message: String| cycle_error(file, 1, message);
-    let headers: Vec<&str> = header_line.split(',').map(str::trim).collect();
+    let headers = split_fields(header_line).map_err(err)?;
     let mut roles = Vec::with_capacity(headers.len());
     let mut time_col = None;
     let mut speed_col: Option<(usize, f64)> = None;
     let mut grade_col = None;
     let mut ignored_col = None;
-    for (i, &h) in headers.iter().enumerate() {
+    for (i, h) in headers.iter().enumerate() {
         let Some(role) = role_of(h) else {
             return Err(err(format!(
                 "unknown column `{h}` in header `{header_line}`; {}",
@@ -347,7 +418,7 @@ fn parse_header<'a>(header_line: &'a str, file: &Path) -> Result<Header<'a>> {
             quoted_list(TIME_HEADERS)
         )));
     };
-    let Some((_, speed_factor)) = speed_col else {
+    let Some((speed_col, speed_factor)) = speed_col else {
         let speeds: Vec<&str> = SPEED_HEADERS.iter().map(|(h, _)| *h).collect();
         return Err(err(format!(
             "no speed column in header `{header_line}`: expected exactly one of {}",
@@ -358,6 +429,7 @@ fn parse_header<'a>(header_line: &'a str, file: &Path) -> Result<Header<'a>> {
         names: headers,
         roles,
         time_col,
+        speed_col,
         speed_factor,
     })
 }
@@ -372,15 +444,18 @@ fn parse_header<'a>(header_line: &'a str, file: &Path) -> Result<Header<'a>> {
 /// - optionally grade, rise/run: `grade` or FASTSim's `cycGrade` (0.0 when absent);
 /// - FASTSim's `road_type` / `cycRoadType` is accepted and ignored.
 ///
-/// A UTF-8 BOM, CRLF line ends and blank trailing lines are tolerated.
+/// A UTF-8 BOM, CRLF line ends, blank trailing lines and quoted fields (`"time_s"`, `"1.5"`)
+/// are tolerated.
 ///
 /// # Errors
 /// Everything else that is wrong is [`HevxError::Cycle`] with the 1-based line number and the
 /// offending text: an unknown, duplicated or missing column, two speed columns, a row with the
 /// wrong number of fields (a blank line inside the data included), a field that is not a
 /// number, a non-finite value, a negative speed, a time not greater than the previous one, a
-/// grade outside `[-1, 1]` (almost surely percent), or fewer than two samples (line 0 for an
-/// empty file, else the last non-blank line).
+/// grade outside `[-1, 1]` (almost surely percent), a speed above [`MAX_SPEED_MPS`], an
+/// acceleration between samples beyond ±[`MAX_ABS_ACCEL_MPS2`], a quote left open, fewer than
+/// two samples (line 0 for an empty file, else the last non-blank line), or more than
+/// [`MAX_CYCLE_SAMPLES`] (line 0, with the count).
 pub fn from_csv_str(text: &str, file: &Path) -> Result<Cycle> {
     let err = |line: usize, message: String| cycle_error(file, line, message);
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
@@ -407,15 +482,25 @@ pub fn from_csv_str(text: &str, file: &Path) -> Result<Cycle> {
         names: headers,
         roles,
         time_col,
+        speed_col,
         speed_factor,
     } = parse_header(header_line, file)?;
 
     // Data rows.
     let n_rows = n_lines - 1;
+    if n_rows > MAX_CYCLE_SAMPLES {
+        return Err(err(
+            0,
+            format!(
+                "{n_rows} samples: more than the {MAX_CYCLE_SAMPLES} a cycle may have (the \
+                 optimal controllers keep about 22 kB per step; split the cycle or resample it)"
+            ),
+        ));
+    }
     let mut time_s = Vec::with_capacity(n_rows);
     let mut speed_mps = Vec::with_capacity(n_rows);
     let mut grade = Vec::with_capacity(n_rows);
-    let mut prev_time: Option<(f64, &str)> = None;
+    let mut prev: Option<(f64, String, f64)> = None;
     for (idx, &row) in lines.iter().enumerate().take(n_lines).skip(1) {
         let line = idx + 1;
         if row.trim().is_empty() {
@@ -428,7 +513,7 @@ pub fn from_csv_str(text: &str, file: &Path) -> Result<Cycle> {
                 ),
             ));
         }
-        let fields: Vec<&str> = row.split(',').map(str::trim).collect();
+        let fields = split_fields(row).map_err(|m| err(line, m))?;
         if fields.len() != headers.len() {
             return Err(err(
                 line,
@@ -440,7 +525,7 @@ pub fn from_csv_str(text: &str, file: &Path) -> Result<Cycle> {
             ));
         }
         let number = |col: usize| -> Result<f64> {
-            let text = fields[col];
+            let text = fields[col].as_str();
             let value: f64 = text.parse().map_err(|_| {
                 err(
                     line,
@@ -490,8 +575,20 @@ pub fn from_csv_str(text: &str, file: &Path) -> Result<Cycle> {
                 Role::Ignored => {}
             }
         }
-        if let Some((prev, prev_text)) = prev_time {
-            if t <= prev {
+        // `-0` parses to -0.0, which passes the sign check; store it as +0.0.
+        let v_mps = if v == 0.0 { 0.0 } else { v * speed_factor };
+        if v_mps > MAX_SPEED_MPS {
+            return Err(err(
+                line,
+                format!(
+                    "speed `{}` is {v_mps:.1} m/s, above the {MAX_SPEED_MPS} m/s (360 km/h) a \
+                     road vehicle of the model can reach; check the speed column's unit",
+                    fields[speed_col]
+                ),
+            ));
+        }
+        if let Some((prev_t, prev_text, prev_v)) = &prev {
+            if t <= *prev_t {
                 return Err(err(
                     line,
                     format!(
@@ -501,11 +598,22 @@ pub fn from_csv_str(text: &str, file: &Path) -> Result<Cycle> {
                     ),
                 ));
             }
+            let accel = (v_mps - prev_v) / (t - prev_t);
+            if accel.abs() > MAX_ABS_ACCEL_MPS2 {
+                return Err(err(
+                    line,
+                    format!(
+                        "acceleration {accel:.4e} m/s² from the previous sample (speed {prev_v} \
+                         to {v_mps} m/s in {:e} s) is beyond ±{MAX_ABS_ACCEL_MPS2} m/s², more \
+                         than a road vehicle can do; check the time and speed columns",
+                        t - prev_t
+                    ),
+                ));
+            }
         }
-        prev_time = Some((t, fields[time_col]));
+        prev = Some((t, fields[time_col].clone(), v_mps));
         time_s.push(t);
-        // `-0` parses to -0.0, which passes the sign check; store it as +0.0.
-        speed_mps.push(if v == 0.0 { 0.0 } else { v * speed_factor });
+        speed_mps.push(v_mps);
         grade.push(if g == 0.0 { 0.0 } else { g });
     }
     if time_s.len() < 2 {

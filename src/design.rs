@@ -73,6 +73,22 @@ impl Design {
                 e.to_string().trim_end().replace('\n', " "),
             )
         })?;
+        // serde reads a struct from an array by position (`vehicle = [1, 2]` would be a 2 kg
+        // car); a section must be a table.
+        for section in SECTIONS {
+            if let Some(v) = table.get(section) {
+                if !v.is_table() {
+                    return Err(err(
+                        section.to_string(),
+                        format!(
+                            "expected a table (a `[{section}]` section of `key = value` lines), \
+                             found {} {v}",
+                            v.type_str()
+                        ),
+                    ));
+                }
+            }
+        }
         let design: Design = serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
             .map_err(|e| {
                 let path = e.path().to_string();
@@ -93,252 +109,42 @@ impl Design {
         Ok(design)
     }
 
-    /// Range checks on every physical parameter, naming the key and value.
+    /// Every check of a design, component by component: each key within its range (the
+    /// plausible ranges are documented with the keys in `model::<component>`), then the checks
+    /// that relate keys (idle below redline, the SOC window around the initial SOC, a Willans
+    /// map and full-load curve that stay physical over the speed range, the CVT's ratio order).
+    /// The first failure is reported, naming the file, the key and its value.
     pub fn validate(&self, file: &Path) -> Result<()> {
-        let f = file.to_path_buf();
-        let mut checks: Vec<(&str, f64, Range)> = vec![
-            (
-                "vehicle.mass_glider_kg",
-                self.vehicle.mass_glider_kg,
-                Range::Positive,
-            ),
-            (
-                "vehicle.drag_coefficient",
-                self.vehicle.drag_coefficient,
-                Range::NonNegative,
-            ),
-            (
-                "vehicle.frontal_area_m2",
-                self.vehicle.frontal_area_m2,
-                Range::NonNegative,
-            ),
-            (
-                "vehicle.rolling_resistance",
-                self.vehicle.rolling_resistance,
-                Range::NonNegative,
-            ),
-            (
-                "vehicle.wheel_radius_m",
-                self.vehicle.wheel_radius_m,
-                Range::Positive,
-            ),
-            (
-                "vehicle.air_density_kg_m3",
-                self.vehicle.air_density_kg_m3,
-                Range::NonNegative,
-            ),
-            (
-                "vehicle.gravity_m_s2",
-                self.vehicle.gravity_m_s2,
-                Range::Positive,
-            ),
-            (
-                "engine.displacement_l",
-                self.engine.displacement_l,
-                Range::Positive,
-            ),
-            ("engine.idle_rpm", self.engine.idle_rpm, Range::Positive),
-            (
-                "engine.redline_rpm",
-                self.engine.redline_rpm,
-                Range::Positive,
-            ),
-            (
-                "engine.willans_e1_per_bar",
-                self.engine.willans_e1_per_bar,
-                Range::NonNegative,
-            ),
-            (
-                "engine.fuel_lhv_mj_per_kg",
-                self.engine.fuel_lhv_mj_per_kg,
-                Range::Positive,
-            ),
-            (
-                "engine.fuel_density_kg_per_l",
-                self.engine.fuel_density_kg_per_l,
-                Range::Positive,
-            ),
-            (
-                "isa.peak_power_kw",
-                self.isa.peak_power_kw,
-                Range::NonNegative,
-            ),
-            (
-                "isa.base_speed_rpm",
-                self.isa.base_speed_rpm,
-                Range::Positive,
-            ),
-            ("isa.loss_k0", self.isa.loss_k0, Range::NonNegative),
-            ("isa.loss_k1", self.isa.loss_k1, Range::NonNegative),
-            (
-                "isa.intrinsic_efficiency",
-                self.isa.intrinsic_efficiency,
-                Range::Fraction,
-            ),
-            ("isa.aux_power_w", self.isa.aux_power_w, Range::NonNegative),
-            (
-                "battery.cells_series",
-                f64::from(self.battery.cells_series),
-                Range::Positive,
-            ),
-            (
-                "battery.strings",
-                f64::from(self.battery.strings),
-                Range::Positive,
-            ),
-            (
-                "battery.cell_capacity_ah",
-                self.battery.cell_capacity_ah,
-                Range::Positive,
-            ),
-            (
-                "battery.cell_mass_kg",
-                self.battery.cell_mass_kg,
-                Range::NonNegative,
-            ),
-            (
-                "battery.cell_power_w",
-                self.battery.cell_power_w,
-                Range::Positive,
-            ),
-            (
-                "battery.cell_ocv_full_v",
-                self.battery.cell_ocv_full_v,
-                Range::Positive,
-            ),
-            (
-                "battery.cell_ocv_slope_v",
-                self.battery.cell_ocv_slope_v,
-                Range::NonNegative,
-            ),
-            (
-                "battery.cell_resistance_full_ohm",
-                self.battery.cell_resistance_full_ohm,
-                Range::Positive,
-            ),
-            (
-                "battery.cell_resistance_slope_ohm",
-                self.battery.cell_resistance_slope_ohm,
-                Range::NonNegative,
-            ),
-            (
-                "battery.soc_initial",
-                self.battery.soc_initial,
-                Range::UnitInterval,
-            ),
-            ("battery.soc_min", self.battery.soc_min, Range::UnitInterval),
-            ("battery.soc_max", self.battery.soc_max, Range::UnitInterval),
-            (
-                "driveline.final_drive_ratio",
-                self.driveline.final_drive_ratio,
-                Range::Positive,
-            ),
-            (
-                "driveline.final_drive_efficiency",
-                self.driveline.final_drive_efficiency,
-                Range::Fraction,
-            ),
-            (
-                "driveline.cvt_ratio_min",
-                self.driveline.cvt_ratio_min,
-                Range::Positive,
-            ),
-            (
-                "driveline.cvt_ratio_max",
-                self.driveline.cvt_ratio_max,
-                Range::Positive,
-            ),
-            (
-                "driveline.cvt_efficiency",
-                self.driveline.cvt_efficiency,
-                Range::Fraction,
-            ),
-            (
-                "driveline.tc_slip_rpm",
-                self.driveline.tc_slip_rpm,
-                Range::NonNegative,
-            ),
-            (
-                "driveline.tc_clutch_max_torque_nm",
-                self.driveline.tc_clutch_max_torque_nm,
-                Range::Positive,
-            ),
+        let err = |key: &str, message: String| HevxError::Design {
+            file: file.to_path_buf(),
+            key: key.into(),
+            message,
+        };
+        let ranges = [
+            self.vehicle.checks(),
+            self.engine.checks(),
+            self.isa.checks(),
+            self.battery.checks(),
+            self.driveline.checks(),
+            self.rules.checks(),
+            vec![(
+                "rules.ratios",
+                f64::from(self.rules.ratios),
+                Range::Within(1.0, f64::from(MAX_RULES_RATIOS)),
+            )],
         ];
-        if let Some(m) = self.vehicle.mass_kg {
-            checks.push(("vehicle.mass_kg", m, Range::Positive));
-        }
-        checks.push((
-            "engine.cylinders",
-            f64::from(self.engine.cylinders),
-            Range::Positive,
-        ));
-        for (i, x) in self.engine.wot_pme_bar.iter().enumerate() {
-            checks.push((WOT_KEYS[i], *x, Range::Finite));
-        }
-        for (key, x) in [
-            ("engine.willans_e00", self.engine.willans_e00),
-            ("engine.willans_e01", self.engine.willans_e01),
-            ("engine.willans_e02", self.engine.willans_e02),
-            ("engine.willans_pml0_bar", self.engine.willans_pml0_bar),
-            ("engine.willans_pml2_bar", self.engine.willans_pml2_bar),
-        ] {
-            checks.push((key, x, Range::Finite));
-        }
-        for (key, arr) in [
-            (
-                "driveline.tc_pump_coefficients",
-                self.driveline.tc_pump_coefficients,
-            ),
-            (
-                "driveline.tc_turbine_coefficients",
-                self.driveline.tc_turbine_coefficients,
-            ),
-            (
-                "driveline.tc_coupling_coefficients",
-                self.driveline.tc_coupling_coefficients,
-            ),
-        ] {
-            for x in arr {
-                checks.push((key, x, Range::Finite));
-            }
-        }
-        checks.extend(self.rules.checks());
-        for (key, x, range) in checks {
+        for (key, x, range) in ranges.into_iter().flatten() {
             if let Some(why) = range.violated(x) {
-                return Err(HevxError::Design {
-                    file: f,
-                    key: key.into(),
-                    message: format!("value {x} {why}"),
-                });
+                return Err(err(key, format!("value {} {why}", show(x))));
             }
         }
-        let pairs = [
-            (
-                "engine.redline_rpm",
-                self.engine.redline_rpm,
-                "engine.idle_rpm",
-                self.engine.idle_rpm,
-            ),
-            (
-                "driveline.cvt_ratio_max",
-                self.driveline.cvt_ratio_max,
-                "driveline.cvt_ratio_min",
-                self.driveline.cvt_ratio_min,
-            ),
-            (
-                "battery.soc_max",
-                self.battery.soc_max,
-                "battery.soc_min",
-                self.battery.soc_min,
-            ),
-        ];
-        for (hi_key, hi, lo_key, lo) in pairs {
-            if hi < lo {
-                return Err(HevxError::Design {
-                    file: f,
-                    key: hi_key.into(),
-                    message: format!("value {hi} is below {lo_key} = {lo}"),
-                });
+        for cross in [
+            self.engine.cross_checks(),
+            self.driveline.cross_checks(),
+            self.battery.cross_checks(),
+        ] {
+            if let Err((key, message)) = cross {
+                return Err(err(key, message));
             }
         }
         Ok(())
@@ -350,12 +156,11 @@ impl Design {
     }
 }
 
-const WOT_KEYS: [&str; 4] = [
-    "engine.wot_pme_bar[0]",
-    "engine.wot_pme_bar[1]",
-    "engine.wot_pme_bar[2]",
-    "engine.wot_pme_bar[3]",
-];
+/// The sections of a design file, each a table of keys.
+const SECTIONS: [&str; 6] = ["vehicle", "engine", "isa", "battery", "driveline", "rules"];
+
+/// Most CVT ratios the rule-based controller tries per step (its work per step grows with it).
+pub const MAX_RULES_RATIOS: u32 = 1024;
 
 /// What a parameter may be.
 #[derive(Debug, Clone, Copy)]
@@ -367,22 +172,41 @@ pub enum Range {
     Fraction,
     /// In [0, 1].
     UnitInterval,
+    /// In [lo, hi]: the range within which the model is plausible for the key (documented with
+    /// the key).
+    Within(f64, f64),
 }
 
 impl Range {
     /// Why `x` is out of range, or None.
-    pub fn violated(self, x: f64) -> Option<&'static str> {
+    pub fn violated(self, x: f64) -> Option<String> {
         if !x.is_finite() {
-            return Some("is not a finite number");
+            return Some("is not a finite number".into());
         }
-        match self {
-            Range::Finite => None,
-            Range::Positive if x <= 0.0 => Some("must be greater than 0"),
-            Range::NonNegative if x < 0.0 => Some("must not be negative"),
-            Range::Fraction if !(x > 0.0 && x <= 1.0) => Some("must be in (0, 1]"),
-            Range::UnitInterval if !(0.0..=1.0).contains(&x) => Some("must be in [0, 1]"),
-            _ => None,
-        }
+        let why = match self {
+            Range::Finite => return None,
+            Range::Positive if x <= 0.0 => "must be greater than 0".to_string(),
+            Range::NonNegative if x < 0.0 => "must not be negative".to_string(),
+            Range::Fraction if !(x > 0.0 && x <= 1.0) => "must be in (0, 1]".to_string(),
+            Range::UnitInterval if !(0.0..=1.0).contains(&x) => "must be in [0, 1]".to_string(),
+            Range::Within(lo, hi) if !(lo..=hi).contains(&x) => format!(
+                "is outside the plausible range [{}, {}] of the model",
+                show(lo),
+                show(hi)
+            ),
+            _ => return None,
+        };
+        Some(why)
+    }
+}
+
+/// A number for a message: plain for everyday magnitudes, in exponent form for very large or
+/// very small ones (1e30 rather than thirty-one digits).
+pub fn show(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e7).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
     }
 }
 

@@ -46,3 +46,85 @@ impl HevxError {
         }
     }
 }
+
+/// The message of `e` and of each error in its source chain, joined by ": ", each cause
+/// printed once. A variant such as [`HevxError::Io`] already shows its source in its own
+/// message ("path: No such file or directory"), so a cause whose text the message so far
+/// already ends with is not repeated (anyhow's `{:#}` would print it twice).
+pub fn chain_message(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !text.is_empty() && !out.ends_with(&text) {
+            out.push_str(": ");
+            out.push_str(&text);
+        }
+        cause = c.source();
+    }
+    out
+}
+
+/// True when `e` or an error in its source chain is an I/O error of kind `BrokenPipe`: the
+/// reader of standard output has gone (`hevx cycles | head -1`), which is not a failure.
+pub fn is_broken_pipe(e: &(dyn std::error::Error + 'static)) -> bool {
+    let mut cause = Some(e);
+    while let Some(c) = cause {
+        if let Some(io) = c.downcast_ref::<std::io::Error>() {
+            if io.kind() == std::io::ErrorKind::BrokenPipe {
+                return true;
+            }
+        }
+        if let Some(HevxError::Io { source, .. }) = c.downcast_ref::<HevxError>() {
+            if source.kind() == std::io::ErrorKind::BrokenPipe {
+                return true;
+            }
+        }
+        cause = c.source();
+    }
+    false
+}
+
+/// `println!` that returns the write's error instead of panicking, so that a closed pipe on
+/// standard output ends a command through its error path ([`is_broken_pipe`]) rather than a
+/// panic. Use as `outln!("…", …)?;`.
+#[macro_export]
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_cause_prints_once() {
+        let e = HevxError::io(
+            "out/p.parquet",
+            std::io::Error::from_raw_os_error(28), // ENOSPC
+        );
+        let any = anyhow::Error::new(e).context("writing the trace to out/p.parquet");
+        let msg = chain_message(any.as_ref());
+        assert_eq!(msg.matches("No space left on device").count(), 1, "{msg}");
+        assert!(
+            msg.starts_with("writing the trace to out/p.parquet: out/p.parquet: "),
+            "{msg}"
+        );
+        // anyhow's alternate form repeats the OS error: the reason for this function.
+        assert_eq!(format!("{any:#}").matches("No space left").count(), 2);
+    }
+
+    #[test]
+    fn broken_pipe_is_found_in_the_chain() {
+        let e = HevxError::io("-", std::io::Error::from(std::io::ErrorKind::BrokenPipe));
+        let any = anyhow::Error::new(e).context("printing");
+        assert!(is_broken_pipe(any.as_ref()));
+        let direct = anyhow::Error::new(std::io::Error::from(std::io::ErrorKind::BrokenPipe));
+        assert!(is_broken_pipe(direct.as_ref()));
+        let other = anyhow::Error::new(std::io::Error::from(std::io::ErrorKind::NotFound));
+        assert!(!is_broken_pipe(other.as_ref()));
+    }
+}

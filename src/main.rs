@@ -238,14 +238,40 @@ impl OptimalArgs {
     }
 }
 
+/// A closed standard output (`hevx cycles | head -1`) means the reader has what it wanted: the
+/// command ends quietly with success. The print paths write with `outln!`, whose error reaches
+/// here and is recognised in the error chain; any `println!` left elsewhere panics on the closed
+/// pipe instead, and [`quiet_on_closed_stdout`] turns that one panic into the same quiet exit.
+/// (Restoring SIGPIPE's default action would end the process by the signal, status 141, and
+/// take every other write error's message with it.)
 fn main() -> ExitCode {
+    quiet_on_closed_stdout();
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if hevx::error::is_broken_pipe(e.as_ref()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", hevx::error::chain_message(e.as_ref()));
             ExitCode::FAILURE
         }
     }
+}
+
+/// Installs a panic hook that exits with success, silently, on the panic `println!` raises when
+/// standard output is a closed pipe; every other panic goes to the default hook.
+fn quiet_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(0);
+        }
+        default(info);
+    }));
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -353,10 +379,10 @@ fn cmd_cycles(json: bool) -> Result<()> {
         .map(|n| cycle::built_in(n).expect("built-in cycle").stats())
         .collect();
     if json {
-        println!("{}", serde_json::to_string_pretty(&stats)?);
+        hevx::outln!("{}", serde_json::to_string_pretty(&stats)?)?;
         return Ok(());
     }
-    println!(
+    hevx::outln!(
         "{:<12} {:>7} {:>10} {:>11} {:>11} {:>13} {:>13}",
         "cycle",
         "samples",
@@ -365,9 +391,9 @@ fn cmd_cycles(json: bool) -> Result<()> {
         "distance_mi",
         "max_speed_kmh",
         "max_speed_mph"
-    );
+    )?;
     for s in &stats {
-        println!(
+        hevx::outln!(
             "{:<12} {:>7} {:>10.0} {:>11.3} {:>11.3} {:>13.2} {:>13.2}",
             s.name,
             s.samples,
@@ -376,7 +402,7 @@ fn cmd_cycles(json: bool) -> Result<()> {
             s.distance_mi,
             s.max_speed_kmh,
             s.max_speed_mph
-        );
+        )?;
     }
     Ok(())
 }
@@ -403,60 +429,75 @@ fn cmd_simulate(
             .with_context(|| format!("writing the trace to {}", path.display()))?;
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&result.summary)?);
+        hevx::outln!("{}", serde_json::to_string_pretty(&result.summary)?)?;
     } else {
-        print_summary(&result.summary);
+        print_summary(&result.summary)?;
     }
     Ok(())
 }
 
-fn print_summary(s: &Summary) {
+/// `x` with `digits` decimals, or "-" where it is not a number (a figure of a run that left the
+/// model's physics).
+fn num(x: f64, digits: usize) -> String {
+    if x.is_finite() {
+        format!("{x:.digits$}")
+    } else {
+        "-".to_string()
+    }
+}
+
+fn print_summary(s: &Summary) -> std::io::Result<()> {
     let opt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.2}"));
-    println!("design                   {}", s.design);
-    println!("cycle                    {}", s.cycle);
-    println!("controller               {}", s.controller);
-    println!("mass_kg                  {:.1}", s.mass_kg);
-    println!("distance_km              {:.3}", s.distance_km);
-    println!("fuel_kg                  {:.4}", s.fuel_kg);
-    println!("fuel_l                   {:.4}", s.fuel_l);
-    println!("mpg                      {}", opt(s.mpg));
-    println!("l_per_100km              {:.3}", s.l_per_100km);
-    println!("soc_initial              {:.4}", s.soc_initial);
-    println!("soc_final                {:.4}", s.soc_final);
-    println!("battery_delta_e_j        {:.0}", s.battery_delta_e_j);
-    println!("delta_e_over_fuel        {:.5}", s.delta_e_over_fuel);
-    println!("charge_sustaining        {}", s.charge_sustaining);
-    println!("battery_stored_delta_e_j {:.0}", s.battery_stored_delta_e_j);
-    println!("fuel_soc_corrected_kg    {:.4}", s.fuel_soc_corrected_kg);
-    println!("mpg_soc_corrected        {}", opt(s.mpg_soc_corrected));
-    println!("tractive_energy_pos_kwh  {:.4}", s.tractive_energy_pos_kwh);
-    println!(
+    hevx::outln!("design                   {}", s.design)?;
+    hevx::outln!("cycle                    {}", s.cycle)?;
+    hevx::outln!("controller               {}", s.controller)?;
+    hevx::outln!("mass_kg                  {:.1}", s.mass_kg)?;
+    hevx::outln!("distance_km              {:.3}", s.distance_km)?;
+    hevx::outln!("fuel_kg                  {}", num(s.fuel_kg, 4))?;
+    hevx::outln!("fuel_l                   {}", num(s.fuel_l, 4))?;
+    hevx::outln!("mpg                      {}", opt(s.mpg))?;
+    hevx::outln!("l_per_100km              {}", num(s.l_per_100km, 3))?;
+    hevx::outln!("soc_initial              {:.4}", s.soc_initial)?;
+    hevx::outln!("soc_final                {}", num(s.soc_final, 4))?;
+    hevx::outln!("battery_delta_e_j        {:.0}", s.battery_delta_e_j)?;
+    hevx::outln!("delta_e_over_fuel        {}", num(s.delta_e_over_fuel, 5))?;
+    hevx::outln!("charge_sustaining        {}", s.charge_sustaining)?;
+    hevx::outln!("physical                 {}", s.physical)?;
+    hevx::outln!("battery_stored_delta_e_j {:.0}", s.battery_stored_delta_e_j)?;
+    hevx::outln!(
+        "fuel_soc_corrected_kg    {}",
+        num(s.fuel_soc_corrected_kg, 4)
+    )?;
+    hevx::outln!("mpg_soc_corrected        {}", opt(s.mpg_soc_corrected))?;
+    hevx::outln!("tractive_energy_pos_kwh  {:.4}", s.tractive_energy_pos_kwh)?;
+    hevx::outln!(
         "friction_brake_kwh       {:.4}",
         s.friction_brake_energy_kwh
-    );
-    println!("unmet_demand_s           {:.1}", s.unmet_demand_s);
-    println!("infeasible_steps         {}", s.infeasible_steps);
-    println!("engine_on_s              {:.1}", s.engine_on_s);
-    println!("engine_starts            {}", s.engine_starts);
+    )?;
+    hevx::outln!("unmet_demand_s           {:.1}", s.unmet_demand_s)?;
+    hevx::outln!("infeasible_steps         {}", s.infeasible_steps)?;
+    hevx::outln!("engine_on_s              {:.1}", s.engine_on_s)?;
+    hevx::outln!("engine_starts            {}", s.engine_starts)?;
     let c = &s.control;
     if let Some(l) = c.lambda0 {
-        println!("lambda0_kg               {l:.6}");
+        hevx::outln!("lambda0_kg               {l:.6}")?;
     }
     if let Some(n) = c.shooting_iterations {
-        println!("shooting_iterations      {n}");
+        hevx::outln!("shooting_iterations      {n}")?;
     }
     if let Some(ok) = c.converged {
-        println!("converged                {ok}");
+        hevx::outln!("converged                {ok}")?;
     }
     if let Some(n) = c.windows {
-        println!("windows                  {n}");
+        hevx::outln!("windows                  {n}")?;
     }
     if let Some(g) = &c.dp_soc_grid {
-        println!("dp_soc_grid              {g}");
+        hevx::outln!("dp_soc_grid              {g}")?;
     }
     if let Some(r) = &c.infeasible_reason {
-        println!("infeasible_reason        {r}");
+        hevx::outln!("infeasible_reason        {r}")?;
     }
+    Ok(())
 }
 
 fn cmd_sliding(design: &std::path::Path, speeds: &[f64], ratio: f64, json: bool) -> Result<()> {
@@ -469,13 +510,21 @@ fn cmd_sliding(design: &std::path::Path, speeds: &[f64], ratio: f64, json: bool)
     if !(ratio.is_finite() && ratio > 0.0) {
         anyhow::bail!("--cvt-ratio: value {ratio} must be a positive number");
     }
+    let (lo, hi) = (d.driveline.cvt_ratio_min, d.driveline.cvt_ratio_max);
+    if !(lo..=hi).contains(&ratio) {
+        anyhow::bail!(
+            "--cvt-ratio: value {ratio} is outside the CVT range of {} \
+             [driveline.cvt_ratio_min, driveline.cvt_ratio_max] = [{lo}, {hi}]",
+            design.display()
+        );
+    }
     let v = Vehicle::new(&d);
     let rows = hevx::control::sliding::sliding_table(&v, speeds, ratio);
     if json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        hevx::outln!("{}", serde_json::to_string_pretty(&rows)?)?;
         return Ok(());
     }
-    println!(
+    hevx::outln!(
         "{:>9} {:>10} {:>9} {:>12} {:>8} {:>10} {:>9} {:>7} {:>10} {:>10} {:>9}  note",
         "speed_mph",
         "engine_rpm",
@@ -488,23 +537,23 @@ fn cmd_sliding(design: &std::path::Path, speeds: &[f64], ratio: f64, json: bool)
         "fuel_sl_g_s",
         "fuel_eng_g_s",
         "saving_%"
-    );
+    )?;
     for r in &rows {
-        println!(
-            "{:>9.1} {:>10.0} {:>9.2} {:>12.2} {:>8} {:>10.2} {:>9.4} {:>7.3} {:>10.4} {:>10.4} {:>9.2}  {}",
+        hevx::outln!(
+            "{:>9.1} {:>10.0} {:>9.2} {:>12} {:>8} {:>10} {:>9} {:>7} {:>10} {:>10} {:>9}  {}",
             r.speed_mph,
             r.engine_speed_rpm,
             r.p_req_kw,
-            r.p_req_star_kw,
+            num(r.p_req_star_kw, 2),
             r.sliding_optimal,
-            r.p_ice2_kw,
-            r.lambda_kg,
-            r.mu,
-            r.fuel_rate_sliding_g_s,
-            r.fuel_rate_engine_alone_g_s,
-            r.fuel_saving_pct,
+            num(r.p_ice2_kw, 2),
+            num(r.lambda_kg, 4),
+            num(r.mu, 3),
+            num(r.fuel_rate_sliding_g_s, 4),
+            num(r.fuel_rate_engine_alone_g_s, 4),
+            num(r.fuel_saving_pct, 2),
             r.note.as_deref().unwrap_or("")
-        );
+        )?;
     }
     Ok(())
 }

@@ -589,26 +589,28 @@ pub fn perf_cli(design: &Path, json: bool) -> anyhow::Result<()> {
             mass_kg: v.road.mass_kg,
             metrics: m,
         };
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&out)?)?;
         return Ok(());
     }
     let opt = |x: Option<f64>| x.map_or("not reached".to_string(), |t| format!("{t:.2} s"));
-    println!("performance of {} ({:.1} kg)", v.name, v.road.mass_kg);
-    println!("0-60 mph              {}", opt(m.accel_0_60_s));
-    println!("30-50 mph             {}", opt(m.accel_30_50_s));
-    println!("50-70 mph             {}", opt(m.accel_50_70_s));
-    println!("top speed (engine)    {:.1} mph", m.top_speed_mph);
-    println!("grade at 55 mph       {:.1} %", m.grade_55mph_pct);
-    println!("grade at launch       {:.1} %", m.grade_launch_pct);
-    println!(
+    crate::outln!("performance of {} ({:.1} kg)", v.name, v.road.mass_kg)?;
+    crate::outln!("0-60 mph              {}", opt(m.accel_0_60_s))?;
+    crate::outln!("30-50 mph             {}", opt(m.accel_30_50_s))?;
+    crate::outln!("50-70 mph             {}", opt(m.accel_50_70_s))?;
+    crate::outln!("top speed (engine)    {:.1} mph", m.top_speed_mph)?;
+    crate::outln!("grade at 55 mph       {:.1} %", m.grade_55mph_pct)?;
+    crate::outln!("grade at launch       {:.1} %", m.grade_launch_pct)?;
+    crate::outln!(
         "tow mass              {:.0} kg ({} mph on {} %)",
-        m.tow_mass_kg, p.tow_speed_mph, p.tow_grade_pct
-    );
-    println!(
+        m.tow_mass_kg,
+        p.tow_speed_mph,
+        p.tow_grade_pct
+    )?;
+    crate::outln!(
         "60-0 mph stop         {:.1} m (at {:.2} m/s²)",
         m.stop_60_0_m,
         brake_decel_mps2(&v, &p)
-    );
+    )?;
     Ok(())
 }
 

@@ -5,11 +5,11 @@ use serde::Serialize;
 
 use crate::control::candidates::key_off_decision;
 use crate::control::{Choice, Controller, ControllerReport};
-use crate::cycle::Cycle;
+use crate::cycle::{Cycle, Step};
 use crate::model::battery::{battery_ocv, battery_resistance};
 use crate::model::torque_converter::TcState;
-use crate::model::vehicle::{vehicle_demand, vehicle_step, Vehicle};
-use crate::units::{J_PER_KWH, L_PER_GAL, M_PER_MI};
+use crate::model::vehicle::{vehicle_demand, vehicle_step, Outcome, Vehicle};
+use crate::units::{radps_to_rpm, J_PER_KWH, L_PER_GAL, MPS_PER_KMH, M_PER_MI};
 
 /// SAE J1711 charge-balance tolerance on |ΔE/E_fuel|.
 pub const CHARGE_SUSTAINING_TOL: f64 = 0.01;
@@ -18,6 +18,50 @@ pub const CHARGE_SUSTAINING_TOL: f64 = 0.01;
 pub const SOC_CORRECTION_EFFICIENCY: f64 = 0.27;
 /// Wheel torque left unmet below which a step still counts as following the cycle, N·m.
 pub const UNMET_TOL_NM: f64 = 0.5;
+/// Battery energy below which a run that burnt no fuel counts as charge-balanced, J (1 mJ).
+const BALANCED_J: f64 = 1e-3;
+
+/// Why step `s` (ending at `t_end`, leaving the battery at `soc`) left the range in which the
+/// model holds, or None: the crankshaft beyond redline (the engine and the ISA share it), an
+/// engine operating point without a fuel rate (eq 4.9 has no non-negative solution), or the
+/// SOC outside [0, 1].
+fn step_violation(v: &Vehicle, t_end: f64, s: &Step, o: &Outcome, soc: f64) -> Option<String> {
+    let e = &v.engine;
+    let rpm = radps_to_rpm(o.omega_crank);
+    let at = || {
+        format!(
+            "at t = {t_end} s ({:.1} km/h, {:.2} m/s²)",
+            s.v_mean_mps / MPS_PER_KMH,
+            s.accel_mps2
+        )
+    };
+    if o.omega_crank > e.omega_max * (1.0 + 1e-9) {
+        let lowest = v.cvt.ratio_min;
+        return Some(format!(
+            "overspeed {}: the crankshaft (engine and ISA) would turn at {rpm:.0} rev/min \
+             (CVT ratio {:.3}, lowest {lowest}), above the redline {:.0} rev/min",
+            at(),
+            o.ratio,
+            radps_to_rpm(e.omega_max)
+        ));
+    }
+    if !(o.fuel_rate >= 0.0 && o.fuel_rate.is_finite()) {
+        return Some(format!(
+            "no fuel rate {}: the engine at {rpm:.0} rev/min and {:.1} N·m is beyond what its \
+             Willans line can convert (eq 4.9 has no solution)",
+            at(),
+            o.torque_engine
+        ));
+    }
+    if !(0.0..=1.0).contains(&soc) {
+        return Some(format!(
+            "the state of charge left [0, 1] {}: {soc:.4} (the battery was driven past empty \
+             or full)",
+            at()
+        ));
+    }
+    None
+}
 
 /// One row of the trace: the end time of a step and everything the step did.
 #[derive(Debug, Clone, Serialize)]
@@ -86,19 +130,27 @@ pub struct Summary {
     pub mass_kg: f64,
     pub duration_s: f64,
     pub distance_km: f64,
+    /// Fuel burnt, kg; NaN (null in JSON) when the run left the model's physics (`physical`).
     pub fuel_kg: f64,
     pub fuel_l: f64,
-    /// Miles per US gallon; null when no fuel was burnt.
+    /// Miles per US gallon; null when no fuel was burnt or the run left the model's physics.
     pub mpg: Option<f64>,
     pub l_per_100km: f64,
     pub soc_initial: f64,
+    /// SOC at the end, in [0, 1]; NaN (null) when the run left the model's physics.
     pub soc_final: f64,
     /// ΔE = ∫P_b dt at the battery terminals, J (> 0: the battery ended emptier).
     pub battery_delta_e_j: f64,
-    /// ΔE / (fuel mass · H_v).
+    /// ΔE / (fuel mass · H_v); 0 when neither fuel nor battery energy was used, NaN (null)
+    /// when the battery alone moved the vehicle (no fuel) or the run left the model's physics.
     pub delta_e_over_fuel: f64,
-    /// |ΔE/E_fuel| ≤ 1 % (SAE J1711).
+    /// |ΔE/E_fuel| ≤ 1 % (SAE J1711); false whenever that ratio does not exist.
     pub charge_sustaining: bool,
+    /// False when a step left the range in which the model holds: the crankshaft (engine and
+    /// ISA) beyond redline, an engine operating point without a fuel rate, or the SOC outside
+    /// [0, 1]. The figures that would then be meaningless (fuel, mpg, final SOC) are NaN/null
+    /// and `infeasible_reason` names the first such step.
+    pub physical: bool,
     /// Change of the energy stored in the battery, ∫U_o·I dt, J (> 0: the battery ended emptier;
     /// same sign as −ΔSOC). Differs from ΔE by the battery's I²R losses.
     pub battery_stored_delta_e_j: f64,
@@ -152,6 +204,7 @@ pub fn simulate(
         trace.reserve(steps.len());
     }
     let mut t = cycle.time_s.first().copied().unwrap_or(0.0);
+    let mut violation: Option<String> = None;
     for (k, s) in steps.iter().enumerate() {
         let d = vehicle_demand(vehicle, s);
         let choice = if s.key_off {
@@ -200,6 +253,14 @@ pub fn simulate(
         if o.soc_rate.is_finite() {
             soc += o.soc_rate * dt;
         }
+        let left_model = step_violation(vehicle, t, s, &o, soc);
+        let step_ok = o.feasible && left_model.is_none();
+        if o.feasible && !step_ok {
+            infeasible += 1;
+        }
+        if violation.is_none() {
+            violation = left_model;
+        }
         if keep_trace {
             trace.push(TraceRow {
                 time_s: t,
@@ -223,24 +284,36 @@ pub fn simulate(
                 soc,
                 brake_torque_nm: o.torque_brake,
                 unmet_torque_nm: o.torque_unmet,
-                feasible: o.feasible,
+                feasible: step_ok,
                 lambda_kg: choice.costate,
                 hamiltonian_kg_s: choice.hamiltonian,
             });
         }
     }
-    let fuel_kg = e.fuel_j / vehicle.engine.lhv_j_per_kg;
+    let physical = violation.is_none();
+    // Figures of a run that left the model's physics are not reported as numbers.
+    let reported = |x: f64| if physical { x } else { f64::NAN };
+    let fuel_kg = reported(e.fuel_j / vehicle.engine.lhv_j_per_kg);
     let fuel_l = fuel_kg / vehicle.engine.fuel_density_kg_per_l;
     let miles = distance_m / M_PER_MI;
     let mpg = |litres: f64| (litres > 0.0).then(|| miles / (litres / L_PER_GAL));
     let delta_e = e.battery_terminal_j;
-    let delta_e_over_fuel = if e.fuel_j > 0.0 {
+    let delta_e_over_fuel = reported(if e.fuel_j > 0.0 {
         delta_e / e.fuel_j
-    } else {
+    } else if delta_e.abs() <= BALANCED_J {
         0.0
-    };
+    } else {
+        f64::NAN
+    });
     let stored = e.battery_internal_j;
     let corrected_kg = fuel_kg + stored / (SOC_CORRECTION_EFFICIENCY * vehicle.engine.lhv_j_per_kg);
+    let mut control = controller.report();
+    if let Some(v) = violation {
+        control.infeasible_reason = Some(match control.infeasible_reason.take() {
+            Some(r) => format!("{v}; {r}"),
+            None => v,
+        });
+    }
     let summary = Summary {
         design: vehicle.name.clone(),
         cycle: cycle.name.clone(),
@@ -257,10 +330,11 @@ pub fn simulate(
             0.0
         },
         soc_initial: b.soc_initial,
-        soc_final: soc,
+        soc_final: reported(soc),
         battery_delta_e_j: delta_e,
         delta_e_over_fuel,
         charge_sustaining: delta_e_over_fuel.abs() <= CHARGE_SUSTAINING_TOL,
+        physical,
         battery_stored_delta_e_j: stored,
         fuel_soc_corrected_kg: corrected_kg,
         mpg_soc_corrected: mpg(corrected_kg / vehicle.engine.fuel_density_kg_per_l),
@@ -270,7 +344,7 @@ pub fn simulate(
         infeasible_steps: infeasible,
         engine_on_s,
         engine_starts: starts,
-        control: controller.report(),
+        control,
         energy: e,
     };
     SimResult { summary, trace }

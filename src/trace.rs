@@ -209,11 +209,47 @@ pub fn write_table_with_metadata(
     })
 }
 
+/// The file [`atomic_write`] hands to its writer: it keeps the first I/O error a write or flush
+/// met, so that an encoder which replaces that error with its own (Polars' Parquet writer reports
+/// a full disk as "Invalid thrift: transport error") can still be reported by its cause.
+pub struct AtomicFile {
+    file: std::fs::File,
+    first_error: Option<std::io::Error>,
+}
+
+impl AtomicFile {
+    fn keep<T>(&mut self, r: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &r {
+            if self.first_error.is_none() && e.kind() != std::io::ErrorKind::Interrupted {
+                self.first_error = Some(match e.raw_os_error() {
+                    Some(code) => std::io::Error::from_raw_os_error(code),
+                    None => std::io::Error::new(e.kind(), e.to_string()),
+                });
+            }
+        }
+        r
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let r = self.file.write(buf);
+        self.keep(r)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        let r = self.file.flush();
+        self.keep(r)
+    }
+}
+
 /// Creates `path` by writing a sibling temporary file with `write` and renaming it over `path`.
-/// On any error the temporary file is removed and `path` is left as it was.
+/// On any error the temporary file is removed and `path` is left as it was. The error reported
+/// is the operating system's (e.g. "No space left on device") whenever a write met one, whatever
+/// `write` made of it.
 pub fn atomic_write(
     path: &Path,
-    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+    write: impl FnOnce(&mut AtomicFile) -> std::io::Result<()>,
 ) -> Result<()> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -225,9 +261,14 @@ pub fn atomic_write(
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        write(&mut f)?;
-        f.sync_all()?;
+        let mut f = AtomicFile {
+            file: std::fs::File::create(&tmp)?,
+            first_error: None,
+        };
+        if let Err(e) = write(&mut f) {
+            return Err(f.first_error.take().unwrap_or(e));
+        }
+        f.file.sync_all()?;
         drop(f);
         std::fs::rename(&tmp, path)
     })();
@@ -235,4 +276,31 @@ pub fn atomic_write(
         let _ = std::fs::remove_file(&tmp);
         HevxError::io(path, e)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_full_disk_is_reported_as_the_os_error() {
+        // /dev/full accepts the open and fails every write with ENOSPC (Linux).
+        let full = Path::new("/dev/full");
+        if !full.exists() {
+            return;
+        }
+        let mut f = AtomicFile {
+            file: std::fs::OpenOptions::new().write(true).open(full).unwrap(),
+            first_error: None,
+        };
+        let table = Table::named(vec![("x_m", ColumnData::F64(vec![1.0; 100_000]))]);
+        let mut df = table.to_dataframe().unwrap();
+        assert!(ParquetWriter::new(&mut f).finish(&mut df).is_err());
+        let kept = f.first_error.expect("the write error is kept");
+        assert_eq!(kept.raw_os_error(), Some(28), "{kept}");
+        assert!(
+            kept.to_string().contains("No space left on device"),
+            "{kept}"
+        );
+    }
 }

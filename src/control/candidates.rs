@@ -145,11 +145,16 @@ fn engine_on_candidates(
         return;
     }
     let tmax = engine_max_torque(&v.engine, w);
+    if !(tmax > 0.0) {
+        // No full-load torque at this speed (a curve that is not positive there): idling only.
+        f(on(0.0));
+        return;
+    }
     let n = torques.max(2);
     for j in 0..n {
         f(on(tmax * f64::from(j) / f64::from(n - 1)));
     }
-    let alone = cr.torque_crank.clamp(0.0, tmax);
+    let alone = cr.torque_crank.max(0.0).min(tmax);
     if alone > 0.0 && alone < tmax {
         f(on(alone));
     }

@@ -154,15 +154,74 @@ impl Default for OptimalParams {
     }
 }
 
+/// Most CVT ratios per step of the candidate grid (`--ratios`).
+pub const MAX_RATIOS: u32 = 256;
+/// Most engine torques per ratio of the candidate grid (`--torques`).
+pub const MAX_TORQUES: u32 = 1024;
+/// Most candidates per step, ratios·(torques + 2) (engine off, the torque grid and the
+/// engine-alone torque at each ratio): 40 bytes each, 328 kB a step, 0.6 GB for the 1800
+/// steps of a WLTC.
+pub const MAX_CANDIDATES_PER_STEP: u64 = 8192;
+/// Finest SOC grid step of `dp` (`--dp-soc-step`): at most 10 001 grid points over a window as
+/// wide as [0, 1], with 8 bytes of cost-to-go per point and step.
+pub const MIN_DP_SOC_STEP: f64 = 1e-4;
+
 impl OptimalParams {
-    /// Rejects settings no solver can use, naming the setting and its value.
+    /// Rejects settings no solver can use, and grids beyond the caps above (their work and
+    /// memory grow with them), naming the setting and its value.
     pub fn validate(&self) -> Result<()> {
-        let bad = |k: &str, v: f64, why: &str| Err(HevxError::Invalid(format!("{k} = {v}: {why}")));
+        // Named as the `[control]` key of a sweep file and, where there is one, as the
+        // command-line flag.
+        let bad = |k: &str, v: f64, why: &str| {
+            let flagged = [
+                "ratios",
+                "torques",
+                "soc_tolerance",
+                "dp_soc_step",
+                "window_s",
+                "window_step_s",
+            ];
+            let name = if flagged.contains(&k) {
+                format!("--{} (`{k}`)", k.replace('_', "-"))
+            } else {
+                format!("`{k}`")
+            };
+            Err(HevxError::Invalid(format!(
+                "{name} = {}: {why}",
+                crate::design::show(v)
+            )))
+        };
         if self.ratios < 1 {
             return bad("ratios", self.ratios.into(), "must be at least 1");
         }
         if self.torques < 2 {
             return bad("torques", self.torques.into(), "must be at least 2");
+        }
+        if self.ratios > MAX_RATIOS {
+            return bad(
+                "ratios",
+                self.ratios.into(),
+                &format!("at most {MAX_RATIOS} CVT ratios per step"),
+            );
+        }
+        if self.torques > MAX_TORQUES {
+            return bad(
+                "torques",
+                self.torques.into(),
+                &format!("at most {MAX_TORQUES} engine torques per ratio"),
+            );
+        }
+        let per_step = u64::from(self.ratios) * (u64::from(self.torques) + 2);
+        if per_step > MAX_CANDIDATES_PER_STEP {
+            return bad(
+                "torques",
+                self.torques.into(),
+                &format!(
+                    "with ratios = {} the grid has {per_step} candidates per step, more than \
+                     {MAX_CANDIDATES_PER_STEP} (ratios·(torques + 2)); use fewer ratios or torques",
+                    self.ratios
+                ),
+            );
         }
         for (k, v) in [
             ("soc_tolerance", self.soc_tolerance),
@@ -182,6 +241,16 @@ impl OptimalParams {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(k, v, "must be a non-negative number");
             }
+        }
+        if self.dp_soc_step < MIN_DP_SOC_STEP {
+            return bad(
+                "dp_soc_step",
+                self.dp_soc_step,
+                &format!(
+                    "finer than {MIN_DP_SOC_STEP}, the finest SOC grid step (at most 10 001 grid \
+                     points)"
+                ),
+            );
         }
         if self.window_step_s > self.window_s {
             return bad(

@@ -179,6 +179,8 @@ pub struct SlidingRow {
     pub p_ice2_kw: f64,
     pub lambda_kg: f64,
     pub mu: f64,
+    /// Fuel rates, g/s; NaN (null in JSON) where the engine cannot run at the operating point
+    /// (below idle, beyond redline), as are P_req*, P_ice2, λ, μ and the saving.
     pub fuel_rate_sliding_g_s: f64,
     pub fuel_rate_engine_alone_g_s: f64,
     /// Saving of the analytic optimum over the engine alone, % (unconstrained by the machines'
@@ -265,21 +267,26 @@ pub fn sliding_table(v: &Vehicle, speeds_mph: &[f64], ratio: f64) -> Vec<Sliding
         .map(|&mph| {
             let (inp, note) = sliding_inputs_at_speed(v, crate::units::mph_to_mps(mph), ratio);
             let sol = sliding_solution(&inp);
-            let usable =
-                inp.omega_radps >= v.engine.omega_idle && inp.omega_radps <= v.engine.omega_max;
+            // The analysis holds only where the engine runs (idle to redline) with a positive
+            // efficiency; elsewhere (a CVT ratio that overspeeds it, say) its figures are not
+            // numbers to print.
+            let usable = inp.omega_radps >= v.engine.omega_idle
+                && inp.omega_radps <= v.engine.omega_max
+                && inp.engine_efficiency > 0.0;
+            let shown = |x: f64| if usable { x } else { f64::NAN };
             SlidingRow {
                 speed_mph: mph,
                 cvt_ratio: ratio,
                 engine_speed_rpm: crate::units::radps_to_rpm(inp.omega_radps),
                 p_req_kw: inp.p_req_w / 1e3,
-                p_req_star_kw: sol.p_req_star_w / 1e3,
+                p_req_star_kw: shown(sol.p_req_star_w / 1e3),
                 sliding_optimal: usable && sol.sliding_optimal,
-                p_ice2_kw: sol.p_ice2_w / 1e3,
-                lambda_kg: sol.lambda_kg,
-                mu: sol.mu,
-                fuel_rate_sliding_g_s: sol.fuel_rate_sliding_kg_s * 1e3,
-                fuel_rate_engine_alone_g_s: sol.fuel_rate_engine_alone_kg_s * 1e3,
-                fuel_saving_pct: if usable { sol.saving * 100.0 } else { 0.0 },
+                p_ice2_kw: shown(sol.p_ice2_w / 1e3),
+                lambda_kg: shown(sol.lambda_kg),
+                mu: shown(sol.mu),
+                fuel_rate_sliding_g_s: shown(sol.fuel_rate_sliding_kg_s * 1e3),
+                fuel_rate_engine_alone_g_s: shown(sol.fuel_rate_engine_alone_kg_s * 1e3),
+                fuel_saving_pct: shown(sol.saving * 100.0),
                 within_limits: note.is_none(),
                 note,
             }

@@ -8,33 +8,38 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::design::Range;
+
 /// `[battery]` section of a design file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BatteryParams {
-    /// Cells in series N_s, –. Baseline 180 (seed §4.1).
+    /// Cells in series N_s, –. Baseline 180 (seed §4.1). Range [1, 2000].
     pub cells_series: u32,
-    /// Parallel strings N_p, –. Baseline 5 (seed §4.1).
+    /// Parallel strings N_p, –. Baseline 5 (seed §4.1). Range [1, 1000].
     pub strings: u32,
-    /// Cell capacity, A·h. Baseline 2.2 (Sanyo NiMH, seed §4.1).
+    /// Cell capacity, A·h. Baseline 2.2 (Sanyo NiMH, seed §4.1). Range [0.01, 1000] A·h.
     pub cell_capacity_ah: f64,
-    /// Cell mass, kg. Baseline 0.056 (seed §4.1).
+    /// Cell mass, kg. Baseline 0.056 (seed §4.1). Range [0, 100] kg.
     pub cell_mass_kg: f64,
-    /// Cell power rating (charge and discharge), W. Baseline 45 (seed §4.1).
+    /// Cell power rating (charge and discharge), W. Baseline 45 (seed §4.1). Range
+    /// [0.1, 100 000] W.
     pub cell_power_w: f64,
-    /// Cell open-circuit voltage at SOC = 1, u0, V. Baseline 1.35 (assumed).
+    /// Cell open-circuit voltage at SOC = 1, u0, V. Baseline 1.35 (assumed). Range [0.1, 10] V.
     pub cell_ocv_full_v: f64,
     /// Drop of the cell open-circuit voltage from SOC 1 to 0, u1, V. Baseline 0.20 (assumed).
+    /// At least 0 and below `cell_ocv_full_v` (the voltage stays positive at SOC 0).
     pub cell_ocv_slope_v: f64,
-    /// Cell resistance at SOC = 1, r0, Ω. Baseline 0.006 (assumed).
+    /// Cell resistance at SOC = 1, r0, Ω. Baseline 0.006 (assumed). Range [1e-6, 10] Ω.
     pub cell_resistance_full_ohm: f64,
-    /// Rise of the cell resistance from SOC 1 to 0, r1, Ω. Baseline 0.004 (assumed).
+    /// Rise of the cell resistance from SOC 1 to 0, r1, Ω. Baseline 0.004 (assumed). Range
+    /// [0, 10] Ω.
     pub cell_resistance_slope_ohm: f64,
-    /// Initial state of charge, –. Baseline 0.70 (seed Table B.1).
+    /// Initial state of charge, –. Baseline 0.70 (seed Table B.1). Within [soc_min, soc_max].
     pub soc_initial: f64,
-    /// Lower end of the SOC window, –. Baseline 0.50 (seed §5.1.3).
+    /// Lower end of the SOC window, –. Baseline 0.50 (seed §5.1.3). In [0, 1].
     pub soc_min: f64,
-    /// Upper end of the SOC window, –. Baseline 0.80 (seed §5.1.3).
+    /// Upper end of the SOC window, –. Baseline 0.80 (seed §5.1.3). In [soc_min, 1].
     pub soc_max: f64,
 }
 
@@ -54,6 +59,97 @@ impl Default for BatteryParams {
             soc_min: 0.50,
             soc_max: 0.80,
         }
+    }
+}
+
+impl BatteryParams {
+    /// The range of each `[battery]` key (documented with the key).
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        vec![
+            (
+                "battery.cells_series",
+                f64::from(self.cells_series),
+                Range::Within(1.0, 2000.0),
+            ),
+            (
+                "battery.strings",
+                f64::from(self.strings),
+                Range::Within(1.0, 1000.0),
+            ),
+            (
+                "battery.cell_capacity_ah",
+                self.cell_capacity_ah,
+                Range::Within(0.01, 1000.0),
+            ),
+            (
+                "battery.cell_mass_kg",
+                self.cell_mass_kg,
+                Range::Within(0.0, 100.0),
+            ),
+            (
+                "battery.cell_power_w",
+                self.cell_power_w,
+                Range::Within(0.1, 100_000.0),
+            ),
+            (
+                "battery.cell_ocv_full_v",
+                self.cell_ocv_full_v,
+                Range::Within(0.1, 10.0),
+            ),
+            (
+                "battery.cell_ocv_slope_v",
+                self.cell_ocv_slope_v,
+                Range::NonNegative,
+            ),
+            (
+                "battery.cell_resistance_full_ohm",
+                self.cell_resistance_full_ohm,
+                Range::Within(1e-6, 10.0),
+            ),
+            (
+                "battery.cell_resistance_slope_ohm",
+                self.cell_resistance_slope_ohm,
+                Range::Within(0.0, 10.0),
+            ),
+            ("battery.soc_initial", self.soc_initial, Range::UnitInterval),
+            ("battery.soc_min", self.soc_min, Range::UnitInterval),
+            ("battery.soc_max", self.soc_max, Range::UnitInterval),
+        ]
+    }
+
+    /// The checks that relate `[battery]` keys: soc_min ≤ soc_initial ≤ soc_max, and an
+    /// open-circuit voltage that stays positive down to SOC 0. The key at fault and why.
+    pub fn cross_checks(&self) -> Result<(), (&'static str, String)> {
+        if self.soc_max < self.soc_min {
+            return Err((
+                "battery.soc_max",
+                format!(
+                    "value {} is below battery.soc_min = {}",
+                    self.soc_max, self.soc_min
+                ),
+            ));
+        }
+        if !(self.soc_min..=self.soc_max).contains(&self.soc_initial) {
+            return Err((
+                "battery.soc_initial",
+                format!(
+                    "value {} is outside the SOC window [battery.soc_min, battery.soc_max] = \
+                     [{}, {}]",
+                    self.soc_initial, self.soc_min, self.soc_max
+                ),
+            ));
+        }
+        if self.cell_ocv_slope_v >= self.cell_ocv_full_v {
+            return Err((
+                "battery.cell_ocv_slope_v",
+                format!(
+                    "value {} is not below battery.cell_ocv_full_v = {}: the open-circuit \
+                     voltage would reach zero or less at SOC 0",
+                    self.cell_ocv_slope_v, self.cell_ocv_full_v
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 

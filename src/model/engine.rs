@@ -10,39 +10,45 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::design::Range;
 use crate::units::{M3_PER_L, PA_PER_BAR, RADPS_PER_RPM};
 
 /// `[engine]` section of a design file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EngineParams {
-    /// Displacement V_d, L. Baseline 2.2 L (seed §4.1).
+    /// Displacement V_d, L. Baseline 2.2 L (seed §4.1). Range [0.05, 20] L.
     pub displacement_l: f64,
-    /// Number of cylinders z, –. Baseline 4. Bore = stroke.
+    /// Number of cylinders z, –. Baseline 4. Bore = stroke. Range [1, 16].
     pub cylinders: u32,
-    /// Idle speed, rev/min. Baseline 750 (seed Table B.1). Fixed under scaling.
+    /// Idle speed, rev/min. Baseline 750 (seed Table B.1). Fixed under scaling. Range
+    /// [100, 5000] rev/min, below `redline_rpm`.
     pub idle_rpm: f64,
     /// Redline (maximum) speed, rev/min. Baseline 6000 (seed Table B.1). Fixed under scaling.
+    /// Range [500, 20 000] rev/min, above `idle_rpm`.
     pub redline_rpm: f64,
-    /// Willans e00, –. Baseline 0.4851 (CO2MPAS naturally aspirated SI set).
+    /// Willans e00, –. Baseline 0.4851 (CO2MPAS naturally aspirated SI set). Together with e01
+    /// and e02 the intrinsic efficiency e0(c_m) must lie in (0, 1] from idle to redline, and
+    /// high enough there for the unloaded engine to have a fuel rate (e0² ≥ 4·e1·p_ml).
     pub willans_e00: f64,
     /// Willans e01, s/m. Baseline 0.01193.
     pub willans_e01: f64,
     /// Willans e02, s²/m². Baseline −0.00065.
     pub willans_e02: f64,
-    /// Willans e1 (slope of e with p_ma), 1/bar. Baseline 0.00385.
+    /// Willans e1 (slope of e with p_ma), 1/bar. Baseline 0.00385. Range [0, 0.1] 1/bar.
     pub willans_e1_per_bar: f64,
     /// Friction mean effective pressure p_ml0, bar. Baseline 2.39882.
     pub willans_pml0_bar: f64,
-    /// Friction mean effective pressure p_ml2, bar·s²/m². Baseline 0.00286.
+    /// Friction mean effective pressure p_ml2, bar·s²/m². Baseline 0.00286. With p_ml0 the
+    /// friction p_ml(c_m) must not be negative from idle to redline.
     pub willans_pml2_bar: f64,
     /// Full-load curve p_me,max = p0 + p1·c_m + p2·c_m² + p3·c_m³, bar with c_m in m/s.
     /// Baseline [5.2509, 1.81954, −0.155398, 0.00397503] (fit to 150 N·m at idle, 209 N·m at
-    /// 3000 rev/min, 119 kW at 6000 rev/min for 2.2 L).
+    /// 3000 rev/min, 119 kW at 6000 rev/min for 2.2 L). Must be positive from idle to redline.
     pub wot_pme_bar: [f64; 4],
-    /// Fuel lower heating value H_v, MJ/kg. Baseline 42.8 (gasoline).
+    /// Fuel lower heating value H_v, MJ/kg. Baseline 42.8 (gasoline). Range [10, 150] MJ/kg.
     pub fuel_lhv_mj_per_kg: f64,
-    /// Fuel density, kg/L. Baseline 0.749 (gasoline).
+    /// Fuel density, kg/L. Baseline 0.749 (gasoline). Range [0.05, 1.5] kg/L.
     pub fuel_density_kg_per_l: f64,
 }
 
@@ -63,6 +69,160 @@ impl Default for EngineParams {
             fuel_lhv_mj_per_kg: 42.8,
             fuel_density_kg_per_l: 0.749,
         }
+    }
+}
+
+/// Speeds from idle to redline at which [`EngineParams::cross_checks`] tests the map.
+const MAP_CHECK_SPEEDS: u32 = 129;
+
+impl EngineParams {
+    /// The range of each `[engine]` key (documented with the key).
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        let mut c = vec![
+            (
+                "engine.displacement_l",
+                self.displacement_l,
+                Range::Within(0.05, 20.0),
+            ),
+            (
+                "engine.cylinders",
+                f64::from(self.cylinders),
+                Range::Within(1.0, 16.0),
+            ),
+            (
+                "engine.idle_rpm",
+                self.idle_rpm,
+                Range::Within(100.0, 5000.0),
+            ),
+            (
+                "engine.redline_rpm",
+                self.redline_rpm,
+                Range::Within(500.0, 20_000.0),
+            ),
+            ("engine.willans_e00", self.willans_e00, Range::Finite),
+            ("engine.willans_e01", self.willans_e01, Range::Finite),
+            ("engine.willans_e02", self.willans_e02, Range::Finite),
+            (
+                "engine.willans_e1_per_bar",
+                self.willans_e1_per_bar,
+                Range::Within(0.0, 0.1),
+            ),
+            (
+                "engine.willans_pml0_bar",
+                self.willans_pml0_bar,
+                Range::Finite,
+            ),
+            (
+                "engine.willans_pml2_bar",
+                self.willans_pml2_bar,
+                Range::Finite,
+            ),
+            (
+                "engine.fuel_lhv_mj_per_kg",
+                self.fuel_lhv_mj_per_kg,
+                Range::Within(10.0, 150.0),
+            ),
+            (
+                "engine.fuel_density_kg_per_l",
+                self.fuel_density_kg_per_l,
+                Range::Within(0.05, 1.5),
+            ),
+        ];
+        const WOT_KEYS: [&str; 4] = [
+            "engine.wot_pme_bar[0]",
+            "engine.wot_pme_bar[1]",
+            "engine.wot_pme_bar[2]",
+            "engine.wot_pme_bar[3]",
+        ];
+        for (key, x) in WOT_KEYS.iter().zip(self.wot_pme_bar) {
+            c.push((*key, x, Range::Finite));
+        }
+        c
+    }
+
+    /// The checks that relate `[engine]` keys, at every one of 129 speeds from idle to redline:
+    /// idle below redline; friction p_ml(c_m) ≥ 0; intrinsic efficiency e0(c_m) in (0, 1] and a
+    /// Willans line with a solution for the unloaded engine (e0² ≥ 4·e1·p_ml, so that the fuel
+    /// rate exists and is positive wherever the engine runs, eq 4.9); full-load p_me,max > 0
+    /// (eq 4.12). The key at fault and why, with the speed where it fails.
+    pub fn cross_checks(&self) -> Result<(), (&'static str, String)> {
+        if self.redline_rpm <= self.idle_rpm {
+            let how = if self.redline_rpm < self.idle_rpm {
+                "is below"
+            } else {
+                "is not above"
+            };
+            return Err((
+                "engine.redline_rpm",
+                format!(
+                    "value {} {how} engine.idle_rpm = {}: the engine needs a speed range",
+                    self.redline_rpm, self.idle_rpm
+                ),
+            ));
+        }
+        let e = Engine::new(self);
+        let n = MAP_CHECK_SPEEDS;
+        for i in 0..n {
+            let rpm = self.idle_rpm
+                + (self.redline_rpm - self.idle_rpm) * f64::from(i) / f64::from(n - 1);
+            let w = rpm * RADPS_PER_RPM;
+            let cm = engine_mean_piston_speed(&e, w);
+            let at = format!("at {rpm:.0} rev/min (mean piston speed {cm:.2} m/s)");
+            let pml = e.pml0 + e.pml2 * cm * cm;
+            if pml < 0.0 {
+                return Err((
+                    "engine.willans_pml0_bar",
+                    format!(
+                        "friction p_ml = willans_pml0_bar + willans_pml2_bar·c_m² is {:.4} bar \
+                         {at}; it must not be negative from idle to redline (willans_pml0_bar \
+                         = {}, willans_pml2_bar = {})",
+                        pml / PA_PER_BAR,
+                        self.willans_pml0_bar,
+                        self.willans_pml2_bar
+                    ),
+                ));
+            }
+            let e0 = e.e00 + cm * (e.e01 + cm * e.e02);
+            if !(e0 > 0.0 && e0 <= 1.0) {
+                return Err((
+                    "engine.willans_e00",
+                    format!(
+                        "Willans efficiency e0 = willans_e00 + willans_e01·c_m + \
+                         willans_e02·c_m² is {e0:.4} {at}; it must be in (0, 1] from idle to \
+                         redline (willans_e00 = {}, willans_e01 = {}, willans_e02 = {})",
+                        self.willans_e00, self.willans_e01, self.willans_e02
+                    ),
+                ));
+            }
+            if e0 * e0 < 4.0 * e.e1 * pml {
+                return Err((
+                    "engine.willans_e00",
+                    format!(
+                        "the Willans line has no fuel rate for the unloaded engine {at}: \
+                         e0² = {:.4} is below 4·e1·p_ml = {:.4} (willans_e00 = {}, \
+                         willans_e1_per_bar = {}, willans_pml0_bar = {})",
+                        e0 * e0,
+                        4.0 * e.e1 * pml,
+                        self.willans_e00,
+                        self.willans_e1_per_bar,
+                        self.willans_pml0_bar
+                    ),
+                ));
+            }
+            let wot = e.wot[0] + cm * (e.wot[1] + cm * (e.wot[2] + cm * e.wot[3]));
+            if !(wot > 0.0) {
+                return Err((
+                    "engine.wot_pme_bar",
+                    format!(
+                        "full-load p_me,max = Σ wot_pme_bar[i]·c_m^i is {:.4} bar {at}; it must \
+                         be positive from idle to redline (wot_pme_bar = {:?})",
+                        wot / PA_PER_BAR,
+                        self.wot_pme_bar
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -156,13 +316,17 @@ pub fn engine_min_torque(e: &Engine, omega: f64) -> f64 {
 /// Fuel mass flow of the running engine at (ω, T), kg/s. For T > 0, and for T = 0 at idle, the
 /// smaller root of e1·p_ma² − e0·p_ma + (p_me + p_ml) = 0 gives p_ma, and
 /// ṁ_f = p_ma·V_d·ω/(4π·H_v). `fuel_cut` (T ≤ 0 with the engine driven by the wheels) gives 0.
-/// Returns NaN where the Willans line has no solution (far beyond full load).
+/// Returns NaN where the Willans line has no solution (far beyond full load) or no physical one
+/// (e0 ≤ 0, or a negative fuel pressure, as far beyond redline): a fuel rate is never negative.
 pub fn engine_fuel_rate(e: &Engine, omega: f64, torque: f64, fuel_cut: bool) -> f64 {
     if fuel_cut && torque <= 0.0 {
         return 0.0;
     }
     let cm = engine_mean_piston_speed(e, omega);
     let e0 = e.e00 + cm * (e.e01 + cm * e.e02);
+    if !(e0 > 0.0) || !(omega >= 0.0) {
+        return f64::NAN;
+    }
     let pml = e.pml0 + e.pml2 * cm * cm;
     let pme = engine_pme(e, torque.max(0.0));
     let c = pme + pml;
@@ -176,6 +340,9 @@ pub fn engine_fuel_rate(e: &Engine, omega: f64, torque: f64, fuel_cut: bool) -> 
         // Smaller root, written to avoid cancellation: 2c/(e0 + √disc).
         2.0 * c / (e0 + disc.sqrt())
     };
+    if !(pma >= 0.0) {
+        return f64::NAN;
+    }
     pma * e.displacement_m3 * omega / (4.0 * std::f64::consts::PI * e.lhv_j_per_kg)
 }
 

@@ -9,6 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::design::Range;
 use crate::units::RADPS_PER_RPM;
 
 /// `[isa]` section of a design file.
@@ -16,17 +17,20 @@ use crate::units::RADPS_PER_RPM;
 #[serde(deny_unknown_fields, default)]
 pub struct IsaParams {
     /// Peak (rated) power P_isa, kW. Baseline 30 kW (seed §4.1). 0 makes a conventional vehicle.
+    /// Range [0, 1000] kW.
     pub peak_power_kw: f64,
     /// Base speed ω_b (end of the constant-torque region), rev/min. Baseline 2000 (assumed:
-    /// 143 N·m at 30 kW).
+    /// 143 N·m at 30 kW). Range [100, 20 000] rev/min.
     pub base_speed_rpm: f64,
-    /// Loss coefficient k0 (speed-proportional), –. Baseline 0.02 (assumed).
+    /// Loss coefficient k0 (speed-proportional), –. Baseline 0.02 (assumed). Range [0, 1].
     pub loss_k0: f64,
-    /// Loss coefficient k1 (speed²-proportional), –. Baseline 0.005 (assumed).
+    /// Loss coefficient k1 (speed²-proportional), –. Baseline 0.005 (assumed). Range [0, 1].
     pub loss_k1: f64,
     /// Intrinsic efficiency e_em, –. Baseline 0.95 (assumed; power electronics lumped in).
+    /// Range (0, 1].
     pub intrinsic_efficiency: f64,
-    /// Accessory electric load on the battery P_aux, W. Baseline 0 (assumed).
+    /// Accessory electric load on the battery P_aux, W. Baseline 0 (assumed). Range
+    /// [0, 50 000] W.
     pub aux_power_w: f64,
 }
 
@@ -40,6 +44,36 @@ impl Default for IsaParams {
             intrinsic_efficiency: 0.95,
             aux_power_w: 0.0,
         }
+    }
+}
+
+impl IsaParams {
+    /// The range of each `[isa]` key (documented with the key).
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        vec![
+            (
+                "isa.peak_power_kw",
+                self.peak_power_kw,
+                Range::Within(0.0, 1000.0),
+            ),
+            (
+                "isa.base_speed_rpm",
+                self.base_speed_rpm,
+                Range::Within(100.0, 20_000.0),
+            ),
+            ("isa.loss_k0", self.loss_k0, Range::Within(0.0, 1.0)),
+            ("isa.loss_k1", self.loss_k1, Range::Within(0.0, 1.0)),
+            (
+                "isa.intrinsic_efficiency",
+                self.intrinsic_efficiency,
+                Range::Fraction,
+            ),
+            (
+                "isa.aux_power_w",
+                self.aux_power_w,
+                Range::Within(0.0, 50_000.0),
+            ),
+        ]
     }
 }
 

@@ -5,27 +5,30 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::design::Range;
+
 /// `[vehicle]` section of a design file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct VehicleParams {
     /// Glider mass (body, chassis, driveline, driver and test load), kg. Baseline 1227.6 kg,
     /// which with the baseline engine, ISA and battery gives the seed's 1450 kg test mass.
+    /// Plausible range [50, 40 000] kg (a light quadricycle to a loaded truck).
     pub mass_glider_kg: f64,
     /// Total test mass, kg. When set it replaces the mass model of [`crate::model::mass`]
-    /// (for matching a published vehicle). Baseline: unset.
+    /// (for matching a published vehicle). Baseline: unset. Plausible range [100, 50 000] kg.
     pub mass_kg: Option<f64>,
-    /// Aerodynamic drag coefficient C_d, –. Baseline 0.30 (seed Table B.1).
+    /// Aerodynamic drag coefficient C_d, –. Baseline 0.30 (seed Table B.1). Range [0, 2].
     pub drag_coefficient: f64,
-    /// Frontal area A_f, m². Baseline 2.0 m² (seed Table B.1).
+    /// Frontal area A_f, m². Baseline 2.0 m² (seed Table B.1). Range [0, 15] m².
     pub frontal_area_m2: f64,
-    /// Rolling resistance coefficient C_r, –. Baseline 0.010 (seed Table B.1).
+    /// Rolling resistance coefficient C_r, –. Baseline 0.010 (seed Table B.1). Range [0, 0.1].
     pub rolling_resistance: f64,
-    /// Wheel (rolling) radius R_wh, m. Baseline 0.31 m (seed Table B.1).
+    /// Wheel (rolling) radius R_wh, m. Baseline 0.31 m (seed Table B.1). Range [0.1, 1.5] m.
     pub wheel_radius_m: f64,
-    /// Air density ρ, kg/m³. Baseline 1.2 kg/m³ (assumed).
+    /// Air density ρ, kg/m³. Baseline 1.2 kg/m³ (assumed). Range [0, 2] kg/m³.
     pub air_density_kg_m3: f64,
-    /// Gravitational acceleration g, m/s². Baseline 9.81 m/s² (assumed).
+    /// Gravitational acceleration g, m/s². Baseline 9.81 m/s² (assumed). Range [1, 30] m/s².
     pub gravity_m_s2: f64,
 }
 
@@ -41,6 +44,53 @@ impl Default for VehicleParams {
             air_density_kg_m3: 1.2,
             gravity_m_s2: 9.81,
         }
+    }
+}
+
+impl VehicleParams {
+    /// The range of each `[vehicle]` key (documented with the key).
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        let mut c = vec![
+            (
+                "vehicle.mass_glider_kg",
+                self.mass_glider_kg,
+                Range::Within(50.0, 40_000.0),
+            ),
+            (
+                "vehicle.drag_coefficient",
+                self.drag_coefficient,
+                Range::Within(0.0, 2.0),
+            ),
+            (
+                "vehicle.frontal_area_m2",
+                self.frontal_area_m2,
+                Range::Within(0.0, 15.0),
+            ),
+            (
+                "vehicle.rolling_resistance",
+                self.rolling_resistance,
+                Range::Within(0.0, 0.1),
+            ),
+            (
+                "vehicle.wheel_radius_m",
+                self.wheel_radius_m,
+                Range::Within(0.1, 1.5),
+            ),
+            (
+                "vehicle.air_density_kg_m3",
+                self.air_density_kg_m3,
+                Range::Within(0.0, 2.0),
+            ),
+            (
+                "vehicle.gravity_m_s2",
+                self.gravity_m_s2,
+                Range::Within(1.0, 30.0),
+            ),
+        ];
+        if let Some(m) = self.mass_kg {
+            c.push(("vehicle.mass_kg", m, Range::Within(100.0, 50_000.0)));
+        }
+        c
     }
 }
 

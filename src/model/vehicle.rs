@@ -222,6 +222,12 @@ pub struct Outcome {
     pub feasible: bool,
 }
 
+/// `x` limited to [lo, hi]; `lo` wins when the bounds cross (an envelope that has shrunk to
+/// nothing), where `f64::clamp` would panic.
+fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
+    x.min(hi).max(lo)
+}
+
 /// Applies a decision to one step: the physics every controller shares.
 ///
 /// ISA torque = crankshaft request − engine torque, within the ISA envelope and the battery's
@@ -266,12 +272,13 @@ pub fn vehicle_step_at(
     } else {
         f64::INFINITY
     };
-    let request = cr.torque_crank.clamp(-cap, cap);
+    let request = clamp(cr.torque_crank, -cap, cap);
 
     // Engine.
     let (omega_engine, torque_engine, fuel_rate) = if dec.engine_on {
         let t = if driven {
-            dec.engine_torque.clamp(
+            clamp(
+                dec.engine_torque,
                 engine_min_torque(e, w),
                 engine_max_torque(e, w).max(0.0).min(cap),
             )
@@ -302,7 +309,7 @@ pub fn vehicle_step_at(
         t_hi = 0.0;
     }
     let want = request - torque_engine;
-    let torque_isa = want.clamp(t_lo, t_hi);
+    let torque_isa = clamp(want, t_lo, t_hi);
     if want < t_lo - 1e-9 && cr.torque_crank > 0.0 {
         // The engine makes more than the request plus what the ISA can absorb.
         feasible = false;
