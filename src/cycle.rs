@@ -256,9 +256,9 @@ pub const MAX_CYCLE_SAMPLES: usize = 100_000;
 /// Highest accepted speed, m/s (360 km/h): above it no road vehicle of the model can follow.
 pub const MAX_SPEED_MPS: f64 = 100.0;
 
-/// Largest accepted |acceleration| between two samples, m/s² (about 2 g; the hardest standard
+/// Largest accepted |acceleration| between two samples, m/s² (about 3 g; the hardest standard
 /// cycle, US06, reaches 3.8 m/s²): beyond it a speed trace is a unit or time-column mistake.
-pub const MAX_ABS_ACCEL_MPS2: f64 = 20.0;
+pub const MAX_ABS_ACCEL_MPS2: f64 = 30.0;
 
 /// What a CSV column holds.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -971,6 +971,14 @@ mod tests {
         assert_eq!(line_of("time_s,speed_mps\n0,0\n0,0\n"), 3);
         assert_eq!(line_of("time_s,speed_mps\n"), 1);
         assert_eq!(line_of("time_s,speed_mps\n0,0\n\n"), 2);
+        // Beyond 100 m/s, beyond ±30 m/s² (0 to 5 m/s in 0.1 s is 50 m/s²), a quote left open.
+        assert_eq!(line_of("time_s,speed_mps\n0,0\n10,101\n"), 3);
+        assert_eq!(line_of("time_s,speed_kmh\n0,0\n1,100\n1.1,118.1\n"), 4);
+        assert_eq!(line_of("time_s,speed_mps\n0,0\n0.1,5\n"), 3);
+        assert_eq!(line_of("time_s,speed_mps\n0,\"1\n"), 2);
+        assert_eq!(line_of("time_s,speed_mps\n0,\"1\"x\n1,1\n"), 2);
+        // 3 g is accepted: 0 to 2.9 m/s in 0.1 s.
+        assert_eq!(parse("time_s,speed_mps\n0,0\n0.1,2.9\n").samples(), 2);
         // `-0` is accepted and stored as +0.
         let c = parse("time_s,speed_mps\n0,-0\n1,1\n");
         assert!(c.speed_mps[0].is_sign_positive());

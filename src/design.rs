@@ -283,6 +283,26 @@ mod tests {
         assert!(e.contains("gearbox"), "{e}");
         let e = parse("[engine\n").unwrap_err().to_string();
         assert!(e.contains("test.toml") && e.contains("line 1"), "{e}");
+        let e = parse("[engine]\ndisplacement_l = 25\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("engine.displacement_l")
+                && e.contains("value 25 is outside the plausible range [0.05, 20]"),
+            "{e}"
+        );
+        let e = parse("[battery]\ncell_ocv_slope_v = 1.35\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("battery.cell_ocv_slope_v") && e.contains("1.35"),
+            "{e}"
+        );
+        let e = parse("isa = \"big\"\n").unwrap_err().to_string();
+        assert!(
+            e.contains("key `isa`") && e.contains("expected a table"),
+            "{e}"
+        );
         let e = parse("[driveline]\ncvt_ratio_min = 3.0\n")
             .unwrap_err()
             .to_string();

@@ -104,7 +104,7 @@ fn an_impossible_acceleration_is_refused() {
     // 5 m/s in 1e-9 s.
     contains_all(
         &e,
-        &["jump.csv", "line 3", "acceleration 5.0000e9 m/s²", "±20"],
+        &["jump.csv", "line 3", "acceleration 5.0000e9 m/s²", "±30"],
     );
 }
 
