@@ -568,3 +568,47 @@ fn every_shipped_design_and_random_sizing_stays_valid() {
         }
     }
 }
+
+#[test]
+fn an_overspeeding_run_is_reported_infeasible_through_the_binary() {
+    // A 1000 rev/min redline: at 30 m/s the lowest CVT ratio still turns the crankshaft at
+    // 30/0.31·3.7·0.42 = 150.4 rad/s = 1436 rev/min.
+    let dir = tempfile::tempdir().unwrap();
+    let d = write(
+        dir.path(),
+        "low-redline.toml",
+        "[engine]\nidle_rpm = 600\nredline_rpm = 1000\n",
+    );
+    let c = write(
+        dir.path(),
+        "cruise.csv",
+        "time_s,speed_mps\n0,30\n10,30\n20,30\n",
+    );
+    for controller in ["rules", "pmp"] {
+        let args = [
+            "simulate",
+            "--design",
+            d.to_str().unwrap(),
+            "--cycle",
+            c.to_str().unwrap(),
+            "--controller",
+            controller,
+        ];
+        let o = hevx(&[&args[..], &["--json"]].concat());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(s["physical"], false, "{controller}: {s}");
+        assert!(s["fuel_kg"].is_null() && s["mpg"].is_null(), "{s}");
+        assert!(s["soc_final"].is_null(), "{s}");
+        assert_eq!(s["charge_sustaining"], false, "{s}");
+        let reason = s["infeasible_reason"].as_str().unwrap();
+        contains_all(
+            reason,
+            &["overspeed", "at t = 10 s", "redline 1000 rev/min"],
+        );
+        let o = hevx(&args);
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(text.contains("fuel_kg                  -\n"), "{text}");
+        assert!(!text.contains("NaN"), "{text}");
+    }
+}
