@@ -145,7 +145,7 @@ fn engine_on_candidates(
         return;
     }
     let tmax = engine_max_torque(&v.engine, w);
-    if !(tmax > 0.0) {
+    if tmax.is_nan() || tmax <= 0.0 {
         // No full-load torque at this speed (a curve that is not positive there): idling only.
         f(on(0.0));
         return;

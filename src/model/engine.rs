@@ -210,7 +210,7 @@ impl EngineParams {
                 ));
             }
             let wot = e.wot[0] + cm * (e.wot[1] + cm * (e.wot[2] + cm * e.wot[3]));
-            if !(wot > 0.0) {
+            if wot.is_nan() || wot <= 0.0 {
                 return Err((
                     "engine.wot_pme_bar",
                     format!(
@@ -324,7 +324,7 @@ pub fn engine_fuel_rate(e: &Engine, omega: f64, torque: f64, fuel_cut: bool) -> 
     }
     let cm = engine_mean_piston_speed(e, omega);
     let e0 = e.e00 + cm * (e.e01 + cm * e.e02);
-    if !(e0 > 0.0) || !(omega >= 0.0) {
+    if e0.is_nan() || e0 <= 0.0 || omega.is_nan() || omega < 0.0 {
         return f64::NAN;
     }
     let pml = e.pml0 + e.pml2 * cm * cm;
@@ -340,7 +340,7 @@ pub fn engine_fuel_rate(e: &Engine, omega: f64, torque: f64, fuel_cut: bool) -> 
         // Smaller root, written to avoid cancellation: 2c/(e0 + √disc).
         2.0 * c / (e0 + disc.sqrt())
     };
-    if !(pma >= 0.0) {
+    if pma.is_nan() || pma < 0.0 {
         return f64::NAN;
     }
     pma * e.displacement_m3 * omega / (4.0 * std::f64::consts::PI * e.lhv_j_per_kg)
