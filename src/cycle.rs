@@ -249,8 +249,8 @@ const MAX_ABS_GRADE: f64 = 1.0;
 /// Most samples a cycle may have. The optimal controllers tabulate each step's candidate
 /// controls before they plan: up to ratios·(torques + 1) + ratios candidates of 40 bytes, 21.8 kB
 /// a step at the default 16 × 32 grid (18 kB measured), so a cycle at this bound needs at most
-/// about 2.2 GB (a 10⁶-sample cycle would need up to 22 GB). 100 000 samples are 27.8 h at 1 Hz or 2.8 h at 10 Hz; the longest
-/// built-in cycle (FTP-75) has 2475.
+/// about 2.2 GB (a 10⁶-sample cycle would need up to 22 GB). 100 000 samples are 27.8 h at
+/// 1 Hz or 2.8 h at 10 Hz; the longest built-in cycle (FTP-75) has 2475.
 pub const MAX_CYCLE_SAMPLES: usize = 100_000;
 
 /// Highest accepted speed, m/s (360 km/h): above it no road vehicle of the model can follow.
