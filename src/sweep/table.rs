@@ -84,8 +84,13 @@ pub fn chunk_table(
     ));
     for (c, cy) in sweep.cycles.iter().enumerate() {
         let name = &cy.name;
+        // A figure the model could not produce (a run that left its physics) is null, never NaN.
         let f = |g: &dyn Fn(&EvalRecord) -> f64| {
-            ColumnData::F64((0..designs.len()).map(|i| g(rec(i, c))).collect())
+            ColumnData::OptF64(
+                (0..designs.len())
+                    .map(|i| Some(g(rec(i, c))).filter(|x| x.is_finite()))
+                    .collect(),
+            )
         };
         let of = |g: &dyn Fn(&EvalRecord) -> Option<f64>| {
             ColumnData::OptF64((0..designs.len()).map(|i| g(rec(i, c))).collect())
@@ -110,7 +115,11 @@ pub fn chunk_table(
         cols.push((format!("{name}_unmet_demand_s"), f(&|r| r.unmet_demand_s)));
         cols.push((
             format!("{name}_fuel_soc_corrected_kg"),
-            ColumnData::F64((0..designs.len()).map(|i| corrected(i, c).0).collect()),
+            ColumnData::OptF64(
+                (0..designs.len())
+                    .map(|i| Some(corrected(i, c).0).filter(|x| x.is_finite()))
+                    .collect(),
+            ),
         ));
         cols.push((
             format!("{name}_mpg_soc_corrected"),
