@@ -6,15 +6,13 @@
 //! over the mechanical states — crankshaft, CVT secondary, driveshaft torque and vehicle speed —
 //! as the seed's frequency analysis is of the driveline alone (Figs B.9–B.10); the nonlinear
 //! damper enters through its slope, D1 at zero twist rate, the seed's "linear approximation".
-//! Eigenvalues come from a small dense solver written here: balancing, reduction to upper
-//! Hessenberg form by stabilised elementary similarity transforms, and the Francis double-shift
-//! QR iteration (the EISPACK `balanc`/`elmhes`/`hqr` sequence). The resonances are swept over the
+//! Eigenvalues come from `nalgebra` (balancing, then the real Schur form). The resonances are swept over the
 //! CVT ratio range with the crankshaft at a fixed speed: in steady cruise with the converter
 //! locked, at launch (multiplication mode, speed ratio 0.5) with it open.
 
-// The eigenvalue routines keep the index form of the classical algorithms they follow.
-#![allow(clippy::needless_range_loop)]
-
+use nalgebra::linalg::balancing::balance_parlett_reinsch;
+use nalgebra::linalg::Schur;
+use nalgebra::DMatrix;
 use serde::Serialize;
 
 use crate::model::cvt::{cvt_primary_torque, cvt_ratio_grid, cvt_secondary_torque};
@@ -28,8 +26,10 @@ use super::vehicle::{derivatives, ix, Discrete, DynVehicle, Inputs, State};
 /// The mechanical states of the resonance analysis.
 pub const MECHANICAL: [usize; 4] = [ix::W_E, ix::W_S, ix::T_DS, ix::V];
 
-/// Eigenvalues (re, im) of a real square matrix (row-major rows). Err when the QR iteration does
-/// not converge.
+/// Eigenvalues (re, im) of a real square matrix (row-major rows), by `nalgebra`: Parlett–Reinsch
+/// balancing (the Jacobian mixes rad/s, N·m and m/s, entries spread over many decades), then the
+/// real Schur form by Francis double-shift QR. Err for a ragged or non-finite matrix, or when the
+/// QR iteration does not converge.
 pub fn eigenvalues(a: &[Vec<f64>]) -> Result<Vec<(f64, f64)>, String> {
     let n = a.len();
     if n == 0 {
@@ -38,285 +38,22 @@ pub fn eigenvalues(a: &[Vec<f64>]) -> Result<Vec<(f64, f64)>, String> {
     if a.iter().any(|r| r.len() != n) {
         return Err("matrix is not square".into());
     }
-    // 1-based copy, as the classical algorithms are written.
-    let mut m = vec![vec![0.0; n + 1]; n + 1];
-    for i in 0..n {
-        for j in 0..n {
-            if !a[i][j].is_finite() {
-                return Err(format!("matrix entry ({i}, {j}) is not finite"));
-            }
-            m[i + 1][j + 1] = a[i][j];
+    for (i, row) in a.iter().enumerate() {
+        if let Some(j) = row.iter().position(|x| !x.is_finite()) {
+            return Err(format!("matrix entry ({i}, {j}) is not finite"));
         }
     }
-    balance(&mut m, n);
-    hessenberg(&mut m, n);
-    for i in 1..=n {
-        for j in 1..=n {
-            if i > j + 1 {
-                m[i][j] = 0.0;
-            }
-        }
-    }
-    hqr(&mut m, n)
+    let mut m = DMatrix::from_fn(n, n, |i, j| a[i][j]);
+    balance_parlett_reinsch(&mut m);
+    let schur = Schur::try_new(m, f64::EPSILON, 100 * n)
+        .ok_or_else(|| format!("the QR iteration did not converge on the {n}×{n} matrix"))?;
+    Ok(schur
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| (z.re, z.im))
+        .collect())
 }
 
-fn balance(a: &mut [Vec<f64>], n: usize) {
-    const RADIX: f64 = 2.0;
-    let sqrdx = RADIX * RADIX;
-    let mut done = false;
-    while !done {
-        done = true;
-        for i in 1..=n {
-            let (mut r, mut c) = (0.0, 0.0);
-            for j in 1..=n {
-                if j != i {
-                    c += a[j][i].abs();
-                    r += a[i][j].abs();
-                }
-            }
-            if c != 0.0 && r != 0.0 {
-                let mut g = r / RADIX;
-                let mut f = 1.0;
-                let s = c + r;
-                while c < g {
-                    f *= RADIX;
-                    c *= sqrdx;
-                }
-                g = r * RADIX;
-                while c > g {
-                    f /= RADIX;
-                    c /= sqrdx;
-                }
-                if (c + r) / f < 0.95 * s {
-                    done = false;
-                    let g = 1.0 / f;
-                    for j in 1..=n {
-                        a[i][j] *= g;
-                    }
-                    for row in a.iter_mut().take(n + 1).skip(1) {
-                        row[i] *= f;
-                    }
-                }
-            }
-        }
-    }
-}
-
-fn hessenberg(a: &mut [Vec<f64>], n: usize) {
-    for m in 2..n {
-        let mut x: f64 = 0.0;
-        let mut i = m;
-        for j in m..=n {
-            if a[j][m - 1].abs() > x.abs() {
-                x = a[j][m - 1];
-                i = j;
-            }
-        }
-        if i != m {
-            for j in (m - 1)..=n {
-                let t = a[i][j];
-                a[i][j] = a[m][j];
-                a[m][j] = t;
-            }
-            for row in a.iter_mut().take(n + 1).skip(1) {
-                row.swap(i, m);
-            }
-        }
-        if x != 0.0 {
-            for i in (m + 1)..=n {
-                let mut y = a[i][m - 1];
-                if y != 0.0 {
-                    y /= x;
-                    a[i][m - 1] = y;
-                    for j in m..=n {
-                        a[i][j] -= y * a[m][j];
-                    }
-                    for row in a.iter_mut().take(n + 1).skip(1) {
-                        row[m] += y * row[i];
-                    }
-                }
-            }
-        }
-    }
-}
-
-fn sign(a: f64, b: f64) -> f64 {
-    if b >= 0.0 {
-        a.abs()
-    } else {
-        -a.abs()
-    }
-}
-
-#[allow(clippy::many_single_char_names, unused_assignments)]
-fn hqr(a: &mut [Vec<f64>], n: usize) -> Result<Vec<(f64, f64)>, String> {
-    let mut wr = vec![0.0; n + 1];
-    let mut wi = vec![0.0; n + 1];
-    let mut anorm = 0.0;
-    for i in 1..=n {
-        for j in i.saturating_sub(1).max(1)..=n {
-            anorm += a[i][j].abs();
-        }
-    }
-    let mut nn = n;
-    let mut t = 0.0;
-    let (mut p, mut q, mut r, mut s, mut w, mut x, mut y, mut z) =
-        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    while nn >= 1 {
-        let mut its = 0;
-        loop {
-            let mut l = nn;
-            while l >= 2 {
-                s = a[l - 1][l - 1].abs() + a[l][l].abs();
-                if s == 0.0 {
-                    s = anorm;
-                }
-                if a[l][l - 1].abs() + s == s {
-                    a[l][l - 1] = 0.0;
-                    break;
-                }
-                l -= 1;
-            }
-            x = a[nn][nn];
-            if l == nn {
-                wr[nn] = x + t;
-                wi[nn] = 0.0;
-                nn -= 1;
-                break;
-            }
-            y = a[nn - 1][nn - 1];
-            w = a[nn][nn - 1] * a[nn - 1][nn];
-            if l == nn - 1 {
-                p = 0.5 * (y - x);
-                q = p * p + w;
-                z = q.abs().sqrt();
-                x += t;
-                if q >= 0.0 {
-                    z = p + sign(z, p);
-                    wr[nn - 1] = x + z;
-                    wr[nn] = x + z;
-                    if z != 0.0 {
-                        wr[nn] = x - w / z;
-                    }
-                    wi[nn - 1] = 0.0;
-                    wi[nn] = 0.0;
-                } else {
-                    wr[nn - 1] = x + p;
-                    wr[nn] = x + p;
-                    wi[nn - 1] = -z;
-                    wi[nn] = z;
-                }
-                if nn < 2 {
-                    nn = 0;
-                } else {
-                    nn -= 2;
-                }
-                break;
-            }
-            if its == 60 {
-                return Err("eigenvalue QR iteration did not converge".into());
-            }
-            if its == 10 || its == 20 || its == 40 {
-                t += x;
-                for i in 1..=nn {
-                    a[i][i] -= x;
-                }
-                s = a[nn][nn - 1].abs() + a[nn - 1][nn - 2].abs();
-                x = 0.75 * s;
-                y = x;
-                w = -0.4375 * s * s;
-            }
-            its += 1;
-            let mut m = nn - 2;
-            loop {
-                z = a[m][m];
-                r = x - z;
-                s = y - z;
-                p = (r * s - w) / a[m + 1][m] + a[m][m + 1];
-                q = a[m + 1][m + 1] - z - r - s;
-                r = a[m + 2][m + 1];
-                s = p.abs() + q.abs() + r.abs();
-                p /= s;
-                q /= s;
-                r /= s;
-                if m == l {
-                    break;
-                }
-                let u = a[m][m - 1].abs() * (q.abs() + r.abs());
-                let v = p.abs() * (a[m - 1][m - 1].abs() + z.abs() + a[m + 1][m + 1].abs());
-                if u + v == v {
-                    break;
-                }
-                m -= 1;
-            }
-            for i in (m + 2)..=nn {
-                a[i][i - 2] = 0.0;
-                if i != m + 2 {
-                    a[i][i - 3] = 0.0;
-                }
-            }
-            let mut k = m;
-            while k < nn {
-                if k != m {
-                    p = a[k][k - 1];
-                    q = a[k + 1][k - 1];
-                    r = 0.0;
-                    if k != nn - 1 {
-                        r = a[k + 2][k - 1];
-                    }
-                    x = p.abs() + q.abs() + r.abs();
-                    if x != 0.0 {
-                        p /= x;
-                        q /= x;
-                        r /= x;
-                    }
-                }
-                s = sign((p * p + q * q + r * r).sqrt(), p);
-                if s != 0.0 {
-                    if k == m {
-                        if l != m {
-                            a[k][k - 1] = -a[k][k - 1];
-                        }
-                    } else {
-                        a[k][k - 1] = -s * x;
-                    }
-                    p += s;
-                    x = p / s;
-                    y = q / s;
-                    z = r / s;
-                    q /= p;
-                    r /= p;
-                    for j in k..=nn {
-                        p = a[k][j] + q * a[k + 1][j];
-                        if k != nn - 1 {
-                            p += r * a[k + 2][j];
-                            a[k + 2][j] -= p * z;
-                        }
-                        a[k + 1][j] -= p * y;
-                        a[k][j] -= p * x;
-                    }
-                    let mmin = if nn < k + 3 { nn } else { k + 3 };
-                    for i in l..=mmin {
-                        p = x * a[i][k] + y * a[i][k + 1];
-                        if k != nn - 1 {
-                            p += z * a[i][k + 2];
-                            a[i][k + 2] -= p * r;
-                        }
-                        a[i][k + 1] -= p * q;
-                        a[i][k] -= p;
-                    }
-                }
-                k += 1;
-            }
-            if l >= nn - 1 {
-                break;
-            }
-        }
-    }
-    Ok((1..=n).map(|i| (wr[i], wi[i])).collect())
-}
-
-/// A steady operating point: state, held inputs and frozen mode.
 #[derive(Debug, Clone, Copy)]
 pub struct OperatingPoint {
     pub state: State,
