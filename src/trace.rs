@@ -1,4 +1,4 @@
-//! Writing a run's per-step trace as Parquet (through Polars) or CSV. Files are written to a
+//! Writing a run's per-step trace as Parquet or CSV, both through Polars. Files are written to a
 //! temporary name beside the target and renamed into place, so a failed or interrupted write
 //! never leaves a truncated file under the final name.
 
@@ -113,36 +113,6 @@ impl Table {
             .collect();
         DataFrame::new(self.height(), cols)
     }
-
-    fn write_csv(&self, w: &mut impl Write) -> std::io::Result<()> {
-        let names: Vec<&str> = self.columns.iter().map(|(n, _)| n.as_str()).collect();
-        writeln!(w, "{}", names.join(","))?;
-        for i in 0..self.height() {
-            for (j, (_, c)) in self.columns.iter().enumerate() {
-                if j > 0 {
-                    w.write_all(b",")?;
-                }
-                match c {
-                    ColumnData::F64(v) => write!(w, "{}", v[i])?,
-                    ColumnData::Bool(v) => write!(w, "{}", v[i])?,
-                    ColumnData::U32(v) => write!(w, "{}", v[i])?,
-                    ColumnData::Str(v) => write!(w, "{}", csv_field(&v[i]))?,
-                    ColumnData::OptF64(v) => {
-                        if let Some(x) = v[i] {
-                            write!(w, "{x}")?
-                        }
-                    }
-                    ColumnData::OptStr(v) => {
-                        if let Some(x) = &v[i] {
-                            write!(w, "{}", csv_field(x))?
-                        }
-                    }
-                }
-            }
-            w.write_all(b"\n")?;
-        }
-        Ok(())
-    }
 }
 
 /// Output format chosen from a file's extension.
@@ -169,15 +139,6 @@ impl Format {
     }
 }
 
-/// A CSV field, quoted when it holds a comma, quote or newline.
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
 /// Writes `table` to `path` (format from its extension) through a temporary file and a rename.
 pub fn write_table(table: &Table, path: &Path) -> Result<()> {
     write_table_with_metadata(table, path, &[])
@@ -190,14 +151,12 @@ pub fn write_table_with_metadata(
     metadata: &[(String, String)],
 ) -> Result<()> {
     let format = Format::from_path(path)?;
+    let mut df = table
+        .to_dataframe()
+        .map_err(|e| HevxError::Invalid(format!("{}: {e}", path.display())))?;
     atomic_write(path, |file| match format {
-        Format::Csv => {
-            let mut w = std::io::BufWriter::new(file);
-            table.write_csv(&mut w)?;
-            w.flush()
-        }
+        Format::Csv => write_csv(&mut df, file),
         Format::Parquet => {
-            let mut df = table.to_dataframe().map_err(std::io::Error::other)?;
             let kv =
                 (!metadata.is_empty()).then(|| KeyValueMetadata::from_static(metadata.to_vec()));
             ParquetWriter::new(file)
@@ -207,6 +166,17 @@ pub fn write_table_with_metadata(
                 .map_err(std::io::Error::other)
         }
     })
+}
+
+/// Writes `df` as CSV with a header row through Polars' writer, which quotes a field only when
+/// it holds the separator, a quote or a line break; nulls are empty fields.
+pub fn write_csv(df: &mut DataFrame, file: &mut std::fs::File) -> std::io::Result<()> {
+    let mut w = std::io::BufWriter::new(file);
+    CsvWriter::new(&mut w)
+        .include_header(true)
+        .finish(df)
+        .map_err(std::io::Error::other)?;
+    w.flush()
 }
 
 /// Creates `path` by writing a sibling temporary file with `write` and renaming it over `path`.

@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use crate::error::Result;
 use crate::evaluate::EvalRecord;
-use crate::trace::atomic_write;
+use crate::trace::{atomic_write, write_csv, Table};
 
 /// Differences between two backends' records of the same (design, cycle) pairs.
 #[derive(Debug, Clone, Serialize, Default)]
@@ -69,41 +69,67 @@ pub fn compare(gpu: &[EvalRecord], cpu: &[EvalRecord], soc_tolerance: f64) -> Pa
     r
 }
 
-/// Writes both backends' records side by side as CSV (atomically).
+/// Writes both backends' records side by side as CSV (atomically, through Polars' writer, so
+/// that a reason holding a comma or a quote is quoted correctly). A missing co-state is empty.
 pub fn write_pairs(path: &Path, gpu: &[EvalRecord], cpu: &[EvalRecord]) -> Result<()> {
-    atomic_write(path, |f| {
-        use std::io::Write;
-        let mut w = std::io::BufWriter::new(f);
-        writeln!(
-            w,
-            "design_id,design,cycle,gpu_fuel_kg,cpu_fuel_kg,fuel_rel_diff,gpu_soc_final,cpu_soc_final,gpu_lambda0_kg,cpu_lambda0_kg,gpu_feasible,cpu_feasible,gpu_reason,cpu_reason"
-        )?;
-        for (g, c) in gpu.iter().zip(cpu) {
-            writeln!(
-                w,
-                "{},{},{},{},{},{},{},{},{},{},{},{},\"{}\",\"{}\"",
-                g.design_id,
-                g.design,
-                g.cycle,
-                g.fuel_kg,
-                c.fuel_kg,
-                g.fuel_kg / c.fuel_kg - 1.0,
-                g.soc_final,
-                c.soc_final,
-                g.lambda0.unwrap_or(f64::NAN),
-                c.lambda0.unwrap_or(f64::NAN),
-                g.feasible,
-                c.feasible,
-                g.infeasible_reason
-                    .as_deref()
-                    .unwrap_or("")
-                    .replace('"', "'"),
-                c.infeasible_reason
-                    .as_deref()
-                    .unwrap_or("")
-                    .replace('"', "'")
-            )?;
-        }
-        w.flush()
-    })
+    use crate::trace::ColumnData::{Bool, OptF64, OptStr, Str, F64, U32};
+    let pairs: Vec<(&EvalRecord, &EvalRecord)> = gpu.iter().zip(cpu).collect();
+    let f = |g: &dyn Fn(&(&EvalRecord, &EvalRecord)) -> f64| F64(pairs.iter().map(g).collect());
+    let table = Table::named(vec![
+        (
+            "design_id",
+            U32(pairs.iter().map(|p| p.0.design_id as u32).collect()),
+        ),
+        (
+            "design",
+            Str(pairs.iter().map(|p| p.0.design.clone()).collect()),
+        ),
+        (
+            "cycle",
+            Str(pairs.iter().map(|p| p.0.cycle.clone()).collect()),
+        ),
+        ("gpu_fuel_kg", f(&|p| p.0.fuel_kg)),
+        ("cpu_fuel_kg", f(&|p| p.1.fuel_kg)),
+        ("fuel_rel_diff", f(&|p| p.0.fuel_kg / p.1.fuel_kg - 1.0)),
+        ("gpu_soc_final", f(&|p| p.0.soc_final)),
+        ("cpu_soc_final", f(&|p| p.1.soc_final)),
+        (
+            "gpu_lambda0_kg",
+            OptF64(pairs.iter().map(|p| p.0.lambda0).collect()),
+        ),
+        (
+            "cpu_lambda0_kg",
+            OptF64(pairs.iter().map(|p| p.1.lambda0).collect()),
+        ),
+        (
+            "gpu_feasible",
+            Bool(pairs.iter().map(|p| p.0.feasible).collect()),
+        ),
+        (
+            "cpu_feasible",
+            Bool(pairs.iter().map(|p| p.1.feasible).collect()),
+        ),
+        (
+            "gpu_reason",
+            OptStr(
+                pairs
+                    .iter()
+                    .map(|p| p.0.infeasible_reason.clone())
+                    .collect(),
+            ),
+        ),
+        (
+            "cpu_reason",
+            OptStr(
+                pairs
+                    .iter()
+                    .map(|p| p.1.infeasible_reason.clone())
+                    .collect(),
+            ),
+        ),
+    ]);
+    let mut df = table
+        .to_dataframe()
+        .map_err(|e| crate::error::HevxError::Invalid(format!("{}: {e}", path.display())))?;
+    atomic_write(path, |f| write_csv(&mut df, f))
 }
