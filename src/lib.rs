@@ -19,7 +19,6 @@ pub mod pareto;
 pub mod perf;
 pub mod plot;
 pub mod provenance;
-pub mod png;
 pub mod sim;
 pub mod sweep;
 pub mod trace;

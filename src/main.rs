@@ -95,16 +95,18 @@ enum Command {
     Pareto {
         /// Results Parquet (e.g. from `hevx merge`).
         file: PathBuf,
-        /// Objectives, comma-separated, each max:COLUMN or min:COLUMN.
+        /// Objectives, comma-separated, each max:EXPR or min:EXPR (a column or an SQL
+        /// expression, e.g. max:least(udds_mpg, hwfet_mpg)).
         #[arg(long, default_value = "max:mpg_combined,min:accel_0_60_s")]
         objectives: String,
-        /// Keep only rows matching, e.g. "engine.displacement_l <= 2.0 and udds_mpg > 40".
+        /// Keep only rows matching an SQL expression, e.g.
+        /// "(battery_strings >= 3 or isa_peak_power_kw = 0) and udds_mpg between 40 and 70".
         #[arg(long)]
         filter: Option<String>,
         /// Ranked output (default: <input stem>.pareto.parquet beside the input).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// SVG plot of the first two objectives: all designs, the front, the baseline.
+        /// Plot of the first two objectives (.svg or .png): all designs, the front, the baseline.
         #[arg(long)]
         plot: Option<PathBuf>,
         /// Print the summary as JSON.
@@ -196,6 +198,10 @@ enum Command {
         /// Write the per-step trace to this file (.parquet or .csv).
         #[arg(long)]
         trace: Option<PathBuf>,
+        /// Plot speed, SOC, engine and ISA power over time, and the engine's operating points
+        /// over its efficiency map, to this file (.svg or .png).
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
 }
 
@@ -258,7 +264,16 @@ fn run(cli: Cli) -> Result<()> {
             optimal,
             json,
             trace,
-        } => cmd_simulate(&design, &cycle, &controller, &optimal.params(), json, trace),
+            plot,
+        } => cmd_simulate(
+            &design,
+            &cycle,
+            &controller,
+            &optimal.params(),
+            json,
+            trace,
+            plot,
+        ),
         Command::Adapters { json } => hevx::gpu::cli::adapters(json),
         Command::Sweep {
             file,
@@ -388,19 +403,35 @@ fn cmd_simulate(
     opt: &hevx::control::OptimalParams,
     json: bool,
     trace: Option<PathBuf>,
+    plot: Option<PathBuf>,
 ) -> Result<()> {
     let d = Design::from_file(design)?;
     let cyc = cycle::resolve(cycle_arg)?;
     let mut ctrl = control::build_with(controller, &d, opt)?;
+    // Reject a bad extension or a missing folder before simulating.
     if let Some(path) = &trace {
-        // Reject a bad extension before simulating.
         hevx::trace::Format::from_path(path)?;
+        hevx::plot::check_folder(path, "--trace")?;
+    }
+    if let Some(path) = &plot {
+        hevx::plot::Format::from_path(path, "--plot")?;
+        hevx::plot::check_folder(path, "--plot")?;
     }
     let vehicle = Vehicle::new(&d);
-    let result = simulate(&vehicle, &cyc, ctrl.as_mut(), trace.is_some());
+    let result = simulate(
+        &vehicle,
+        &cyc,
+        ctrl.as_mut(),
+        trace.is_some() || plot.is_some(),
+    );
     if let Some(path) = &trace {
         write_table(&Table::from_trace(&result.trace), path)
             .with_context(|| format!("writing the trace to {}", path.display()))?;
+    }
+    if let Some(path) = &plot {
+        hevx::plot::simulation::simulation_figure(&vehicle, &result.trace, &result.summary)
+            .write(path)
+            .with_context(|| format!("writing the plot to {}", path.display()))?;
     }
     if json {
         println!("{}", serde_json::to_string_pretty(&result.summary)?);

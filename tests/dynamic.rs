@@ -496,12 +496,11 @@ fn trace_plot_and_tip_in() {
     a.plot = Some(plot.clone());
     run(a).unwrap();
     let svg = std::fs::read_to_string(&plot).unwrap();
-    assert_eq!(
-        svg.matches("<svg").count(),
-        4,
-        "three panels in one document"
-    );
-    assert!(svg.contains("jerk") && svg.contains("speed, mph"));
+    assert_eq!(svg.matches("<svg").count(), 1, "one document");
+    // Three panels: speed, acceleration and jerk, each with its title.
+    for title in ["vehicle acceleration", "vehicle jerk", "speed, mph"] {
+        assert!(svg.contains(title), "{title}");
+    }
     let df = polars::prelude::ParquetReader::new(std::fs::File::open(&trace).unwrap())
         .finish()
         .unwrap();

@@ -1,13 +1,15 @@
 //! Pareto correctness: the ranks computed through Polars equal an independent
 //! brute-force O(n²) dominance check for 2, 3 and 4 objectives with mixed senses, on coarse-grid
-//! data full of ties and exact duplicates; the filter, infeasible rows and incomplete rows are
-//! handled as documented; `run_pareto` round-trips through Parquet and rejects bad input clearly.
+//! data full of ties and exact duplicates; SQL filters and expression objectives select and rank
+//! what the same predicate evaluated row by row in Rust selects; infeasible and incomplete rows are
+//! handled as documented; `run_pareto` round-trips through Parquet with its provenance and
+//! rejects bad input clearly, before writing anything.
 
 use std::collections::HashMap;
 use std::path::Path;
 
 use hevx::evaluate::SplitMix64;
-use hevx::pareto::{pareto_ranks, parse_filter, parse_objectives, run_pareto, Objective, Sense};
+use hevx::pareto::{filter_expr, pareto_ranks, parse_objectives, run_pareto, Objective, Sense};
 use polars::prelude::*;
 
 /// Independent reference: does `a` dominate `b` under the senses (better or equal in every
@@ -283,13 +285,30 @@ fn filter_removes_what_it_should() {
             && data.ok[i]
             && i % 7 != 3
     });
-    let ranked = pareto_ranks(&data.df, &objectives, Some("not ok && x == 4")).unwrap();
+    let ranked = pareto_ranks(&data.df, &objectives, Some("not ok and x = 4")).unwrap();
     let ids = u32s(&ranked, "design_id");
     assert!(!ids.is_empty());
     for id in ids {
         let i = id as usize;
         assert!(data.feasible[i] && !data.ok[i] && data.x_filter[i] == 4.0);
     }
+    // `or`, parentheses, `IN`, `BETWEEN` and arithmetic.
+    let ranked = pareto_ranks(
+        &data.df,
+        &objectives,
+        Some("(x < 2 or x >= 8) and note in ('n1', 'n2') or (x between 4 and 5 and not ok)"),
+    )
+    .unwrap();
+    check_against_brute_force(&data, &objectives, &ranked, |i| {
+        let (x, note) = (data.x_filter[i], i % 7);
+        data.feasible[i]
+            && ((!(2.0..8.0).contains(&x) && (note == 1 || note == 2))
+                || ((4.0..=5.0).contains(&x) && !data.ok[i]))
+    });
+    let ranked = pareto_ranks(&data.df, &objectives, Some("x * 2 + 1 > 12 or ok")).unwrap();
+    check_against_brute_force(&data, &objectives, &ranked, |i| {
+        data.feasible[i] && (data.x_filter[i] * 2.0 + 1.0 > 12.0 || data.ok[i])
+    });
     // A filter nothing passes gives an empty frame, still with `rank`.
     let none = pareto_ranks(&data.df, &objectives, Some("x > 100")).unwrap();
     assert_eq!(none.height(), 0);
@@ -315,28 +334,74 @@ fn bad_objectives_and_filters_name_the_token() {
             vec!["`mpg`", "available", "design_id", "o1"],
         ),
         ("max:o0,min:note", None, vec!["`note`", "not numeric"]),
-        ("max:o0,min:o1", Some("x <"), vec!["end of the filter"]),
-        ("max:o0,min:o1", Some("x => 3"), vec!["`=`"]),
+        (
+            "max:o0,min:o1",
+            Some("x <"),
+            vec!["not a valid SQL expression", "end of the expression"],
+        ),
+        (
+            "max:o0,min:o1",
+            Some("x => 3"),
+            vec!["not a valid SQL expression"],
+        ),
         (
             "max:o0,min:o1",
             Some("speed < 3"),
             vec!["`speed`", "available"],
         ),
         ("max:o0,min:o1", Some("x"), vec!["`x`", "not boolean"]),
+        ("max:o0,min:o1", Some("note < 3"), vec!["`note < 3`", "str"]),
         (
             "max:o0,min:o1",
-            Some("note < 3"),
-            vec!["`note`", "not numeric"],
+            Some("ok > 3 3"),
+            vec!["not a valid SQL expression", "3"],
         ),
-        ("max:o0,min:o1", Some("ok > 3 3"), vec!["`3`"]),
-        ("max:o0,min:o1", Some("ok or x < 1"), vec!["`or`"]),
+        ("max:o0,min:o1", Some("x < 3 ok"), vec!["unexpected `ok`"]),
+        (
+            "max:o0,min:least(o0, speed)",
+            None,
+            vec!["`speed`", "available"],
+        ),
     ] {
         let e = err(objs, filter);
         for n in needles {
             assert!(e.contains(n), "{objs} / {filter:?}: `{e}` lacks {n}");
         }
     }
-    assert!(parse_filter("a.b >= -2.5e-1 and `odd name` == \"x\"").is_ok());
+    // Quoted names, exponents and strings.
+    let odd = DataFrame::new(
+        1,
+        vec![
+            Column::new("a.b".into(), [1.0]),
+            Column::new("odd name".into(), ["x"]),
+        ],
+    )
+    .unwrap();
+    assert!(filter_expr(r#""a.b" >= -2.5e-1 and `odd name` = 'x'"#, odd.schema()).is_ok());
+}
+
+#[test]
+fn expression_objectives_rank_like_a_precomputed_column() {
+    // `max:least(o0, o1)` ranks exactly as a column holding min(o0, o1) computed here.
+    let data = random_data(51, 300, 3, 6.0, false);
+    let least: Vec<Option<f64>> = data
+        .values
+        .iter()
+        .map(|r| Some(r[0].unwrap().min(r[1].unwrap())))
+        .collect();
+    let mut df = data.df.clone();
+    df.with_column(Column::new("least01".into(), least))
+        .unwrap();
+    let by_expr = pareto_ranks(
+        &df,
+        &parse_objectives("max:least(o0, o1),min:o2").unwrap(),
+        None,
+    )
+    .unwrap();
+    let by_col = pareto_ranks(&df, &parse_objectives("max:least01,min:o2").unwrap(), None).unwrap();
+    assert_eq!(u32s(&by_expr, "design_id"), u32s(&by_col, "design_id"));
+    assert_eq!(u32s(&by_expr, "rank"), u32s(&by_col, "rank"));
+    assert!(u32s(&by_col, "rank").iter().max().unwrap() >= &3);
 }
 
 fn write_parquet(path: &Path, df: &mut DataFrame) {
@@ -378,7 +443,7 @@ fn sweep_like(n: usize) -> DataFrame {
         vec![
             Column::new("design_id".into(), (0..n as u32).collect::<Vec<_>>()),
             Column::new("design".into(), design),
-            Column::new("engine.displacement_l".into(), disp),
+            Column::new("engine_displacement_l".into(), disp),
             Column::new("mpg_combined".into(), mpg),
             Column::new("accel_0_60_s".into(), accel),
             Column::new("feasible".into(), feasible),
@@ -398,7 +463,7 @@ fn run_pareto_round_trips_through_parquet_and_plots_svg() {
     run_pareto(
         &input,
         "max:mpg_combined,min:accel_0_60_s",
-        Some("engine.displacement_l <= 3"),
+        Some("engine_displacement_l <= 3"),
         None,
         Some(&svg),
         false,
@@ -421,15 +486,15 @@ fn run_pareto_round_trips_through_parquet_and_plots_svg() {
     assert_eq!(ranked.column("rank").unwrap().dtype(), &DataType::UInt32);
     // Same as ranking in memory.
     let objectives = parse_objectives("max:mpg_combined,min:accel_0_60_s").unwrap();
-    let direct = pareto_ranks(&df, &objectives, Some("engine.displacement_l <= 3")).unwrap();
+    let direct = pareto_ranks(&df, &objectives, Some("engine_displacement_l <= 3")).unwrap();
     assert!(ranked.equals(&direct));
     assert!(ranked.height() > 0 && ranked.height() < 300);
     // The plot: grey background, the front joined, the baseline labelled.
     let text = std::fs::read_to_string(&svg).unwrap();
-    assert!(text.starts_with("<svg") && text.ends_with("</svg>"));
-    assert!(text.contains("<path"), "the front is joined");
+    assert!(text.contains("<svg") && text.trim_end().ends_with("</svg>"));
+    assert!(text.contains("<polyline"), "the front is joined");
     assert!(text.contains("Pareto front ("));
-    assert!(text.contains(">baseline (rank "), "baseline label");
+    assert!(text.contains("baseline (rank "), "baseline label");
     assert!(text.contains("mpg_combined (max"));
     // No temporary files left beside the outputs.
     let names: Vec<String> = std::fs::read_dir(dir.path())
@@ -538,7 +603,16 @@ fn run_pareto_errors_are_clear() {
         "{e}"
     );
     let e = err(&input, objs, Some("accel_0_60_s < = 0"), None, None);
-    assert!(e.contains("`<`") || e.contains("`=`"), "{e}");
+    assert!(e.contains("not a valid SQL expression"), "{e}");
+    // A plot or output folder that does not exist is refused before anything is written.
+    let missing = dir.path().join("nodir");
+    let e = err(&input, objs, None, None, Some(&missing.join("p.svg")));
+    assert!(
+        e.contains("--plot") && e.contains("nodir") && e.contains("does not exist"),
+        "{e}"
+    );
+    let e = err(&input, objs, None, Some(&missing.join("o.parquet")), None);
+    assert!(e.contains("--out") && e.contains("does not exist"), "{e}");
     let empty_path = dir.path().join("empty.parquet");
     let mut empty = df.head(Some(0));
     write_parquet(&empty_path, &mut empty);
@@ -546,5 +620,41 @@ fn run_pareto_errors_are_clear() {
     assert!(e.contains("no rows"), "{e}");
     // Nothing was written for the failed runs.
     assert!(!dir.path().join("r.pareto.parquet").exists());
+    assert!(!missing.exists());
     assert!(!dir.path().join("p.svg").exists());
+}
+
+#[test]
+fn ranked_file_records_its_provenance_and_the_inputs_metadata() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("merged.parquet");
+    let mut df = sweep_like(60);
+    let f = std::fs::File::create(&input).unwrap();
+    ParquetWriter::new(f)
+        .with_key_value_metadata(Some(KeyValueMetadata::from_static(vec![
+            ("fingerprint".to_string(), "abc123".to_string()),
+            ("backend".to_string(), "cpu".to_string()),
+        ])))
+        .finish(&mut df)
+        .unwrap();
+    let filter = "engine_displacement_l between 1.2 and 3 or mpg_combined > 45";
+    let objs = "max:mpg_combined,min:accel_0_60_s";
+    run_pareto(&input, objs, Some(filter), None, None, false).unwrap();
+    let out = dir.path().join("merged.pareto.parquet");
+    let mut reader = ParquetReader::new(std::fs::File::open(&out).unwrap());
+    let kv: HashMap<String, String> = reader
+        .get_metadata()
+        .unwrap()
+        .key_value_metadata()
+        .iter()
+        .flatten()
+        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+        .collect();
+    assert_eq!(kv["fingerprint"], "abc123");
+    assert_eq!(kv["backend"], "cpu");
+    assert_eq!(kv["pareto_input"], input.display().to_string());
+    assert_eq!(kv["pareto_objectives"], objs);
+    assert_eq!(kv["pareto_filter"], filter);
+    assert_eq!(kv["pareto_hevx_version"], hevx::provenance::VERSION);
+    assert_eq!(kv["pareto_hevx_commit"], hevx::provenance::COMMIT);
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 
 use crate::cycle;
-use crate::plot::{line_plot, stack_vertical, Series};
+use crate::plot::{line_panel, Figure, Series};
 use crate::trace::{write_table, Format};
 use crate::units::mps_to_mph;
 
@@ -53,7 +53,7 @@ pub struct DriveArgs {
     /// Write the trace (10 ms rows) to this file (.parquet or .csv).
     #[arg(long)]
     pub trace: Option<PathBuf>,
-    /// Write a plot of speed, acceleration and jerk to this SVG file.
+    /// Write a plot of speed, acceleration and jerk to this file (.svg or .png).
     #[arg(long)]
     pub plot: Option<PathBuf>,
 }
@@ -121,12 +121,8 @@ pub fn run(args: DriveArgs) -> Result<()> {
         Format::from_path(path)?;
     }
     if let Some(path) = &args.plot {
-        if path.extension().and_then(|e| e.to_str()) != Some("svg") {
-            bail!(
-                "{}: the plot is written as SVG (use a .svg file name)",
-                path.display()
-            );
-        }
+        crate::plot::Format::from_path(path, "--plot")?;
+        crate::plot::check_folder(path, "--plot")?;
     }
     let opts = DriveOptions {
         controller: args.controller.clone(),
@@ -140,8 +136,8 @@ pub fn run(args: DriveArgs) -> Result<()> {
             .with_context(|| format!("writing the trace to {}", path.display()))?;
     }
     if let Some(path) = &args.plot {
-        let svg = trace_plot(&result.trace, &result.summary);
-        crate::trace::atomic_write(path, |f| std::io::Write::write_all(f, svg.as_bytes()))
+        trace_plot(&result.trace, &result.summary)
+            .write(path)
             .with_context(|| format!("writing the plot to {}", path.display()))?;
     }
     if args.json {
@@ -153,7 +149,7 @@ pub fn run(args: DriveArgs) -> Result<()> {
 }
 
 /// Speed, acceleration and jerk against time, stacked.
-pub fn trace_plot(rows: &[DynTraceRow], s: &DriveSummary) -> String {
+pub fn trace_plot(rows: &[DynTraceRow], s: &DriveSummary) -> Figure {
     let series = |name: &str, g: fn(&DynTraceRow) -> f64| Series {
         name: name.to_string(),
         points: rows.iter().map(|r| (r.time_s, g(r))).collect(),
@@ -162,7 +158,7 @@ pub fn trace_plot(rows: &[DynTraceRow], s: &DriveSummary) -> String {
         "{} — {} ({}, limits {})",
         s.design, s.scenario, s.controller, s.limits
     );
-    let speed = line_plot(
+    let speed = line_panel(
         &[
             series("speed command, mph", |r| mps_to_mph(r.speed_cmd_mps)),
             series("speed, mph", |r| mps_to_mph(r.speed_mps)),
@@ -171,7 +167,7 @@ pub fn trace_plot(rows: &[DynTraceRow], s: &DriveSummary) -> String {
         "time, s",
         "speed, mph",
     );
-    let accel = line_plot(
+    let accel = line_panel(
         &[
             series("acceleration, m/s²", |r| r.accel_m_s2),
             series("Wd-weighted, m/s²", |r| r.accel_wd_m_s2),
@@ -180,13 +176,13 @@ pub fn trace_plot(rows: &[DynTraceRow], s: &DriveSummary) -> String {
         "time, s",
         "acceleration, m/s²",
     );
-    let jerk = line_plot(
+    let jerk = line_panel(
         &[series("jerk (10 ms difference), m/s³", |r| r.jerk_m_s3)],
         "vehicle jerk",
         "time, s",
         "jerk, m/s³",
     );
-    stack_vertical(&[speed, accel, jerk])
+    Figure::new(900, vec![(speed, 320), (accel, 300), (jerk, 300)])
 }
 
 fn opt(x: Option<f64>, unit: &str) -> String {

@@ -320,12 +320,9 @@ mod tests {
         for c in 0..4 {
             let mut minor = [[0.0; 3]; 3];
             for i in 1..4 {
-                let mut cc = 0;
-                for j in 0..4 {
-                    if j != c {
-                        minor[i - 1][cc] = b[i][j];
-                        cc += 1;
-                    }
+                let row = b[i].iter().enumerate().filter(|&(j, _)| j != c);
+                for (cc, (_, &x)) in row.enumerate() {
+                    minor[i - 1][cc] = x;
                 }
             }
             let s = if c % 2 == 0 { 1.0 } else { -1.0 };
