@@ -18,7 +18,6 @@ pub mod model;
 pub mod pareto;
 pub mod perf;
 pub mod plot;
-pub mod png;
 pub mod provenance;
 pub mod sim;
 pub mod sweep;
