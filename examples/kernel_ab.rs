@@ -248,6 +248,7 @@ fn march(ab: &Ab) {
                 lambda0: guess * f,
                 tie_soc: v.battery.soc_initial as f32,
                 tie_band_kg_s: band,
+                costate: hevx::layout::COSTATE_SOC_DEPENDENT,
             });
         }
     }

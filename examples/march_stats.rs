@@ -70,6 +70,7 @@ fn main() {
                 lambda0: p.lambda0 as f32,
                 tie_soc: p.tie.soc as f32,
                 tie_band_kg_s: p.tie.band_kg_s as f32,
+                costate: hevx::layout::COSTATE_SOC_DEPENDENT,
             };
             let mut counts = SearchCounts::default();
             let r = pmp_sweep_counted(&params, 8, &gd, &table, &march, &[g], &mut counts)[0];

@@ -11,7 +11,8 @@
 // Mesa 22.3 silently ends an invocation's loops after 65 535 iterations; elsewhere the budget
 // covers a cycle); the host dispatches again until every probe is through. Each step it applies the candidate of least
 // Hamiltonian H = fuel + λ·dSOC/dt with the SOC window as a hard limit and ties broken toward
-// the probe's tie SOC, then λ' = −∂H/∂SOC. Same loop as the CPU reference pmp_march
+// the probe's tie SOC, then λ' = −∂H/∂SOC — or, for a probe of constant co-state
+// (probe.costate, ecms), H with U_o and R_i of the design's initial SOC and λ held. Same loop as the CPU reference pmp_march
 // (src/control/pmp.rs) and its f32 twin src/cpu/pmp_sweep.rs.
 
 @group(0) @binding(0) var<uniform> params: SweepParamsGpu;
@@ -99,14 +100,41 @@ struct PmpLeast {
     any: PmpLeast2,
 }
 
+// The battery of a step: U and R at the SOC (what the window sees), and as the Hamiltonian sees
+// them (the same, or the initial SOC's for a constant co-state, `frozen`).
+struct PmpBattery {
+    u: f32,
+    r: f32,
+    uh: f32,
+    rh: f32,
+    frozen: bool,
+}
+
+// dSOC/dt of power p as H sees it (.x) and as the SOC moves (.y), and whether both are within
+// the voltage limit.
+struct PmpRates {
+    h: f32,
+    w: f32,
+    ok: bool,
+}
+
+fn pmp_rates(b: PmpBattery, q: f32, p: f32) -> PmpRates {
+    let sh = pmp_soc_rate(b.uh, b.rh, q, p);
+    if !b.frozen {
+        return PmpRates(sh.rate, sh.rate, sh.ok);
+    }
+    let sw = pmp_soc_rate(b.u, b.r, q, p);
+    return PmpRates(sh.rate, sw.rate, sh.ok && sw.ok);
+}
+
 // Pass 1 over entry `s` (fuel, power) = e.
-fn pmp_least_fold(a: PmpLeast, d: DesignGpu, e: vec2<f32>, s: u32, u: f32, r: f32, soc: f32, lambda: f32, dt: f32) -> PmpLeast {
+fn pmp_least_fold(a: PmpLeast, d: DesignGpu, e: vec2<f32>, s: u32, b: PmpBattery, soc: f32, lambda: f32, dt: f32) -> PmpLeast {
     var o = a;
-    let sr = pmp_soc_rate(u, r, d.bat_capacity_c, e.y);
+    let sr = pmp_rates(b, d.bat_capacity_c, e.y);
     if sr.ok {
-        let h = e.x + lambda * sr.rate;
+        let h = e.x + lambda * sr.h;
         o.any = pmp_least2(o.any, h, s);
-        if !pmp_leaves_window(d, soc, sr.rate, dt) {
+        if !pmp_leaves_window(d, soc, sr.w, dt) {
             o.win = pmp_least2(o.win, h, s);
         }
     }
@@ -132,15 +160,15 @@ struct PmpTie {
 }
 
 // Pass 2 over entry `s` (fuel, power) = e.
-fn pmp_tie_fold(t: PmpTie, d: DesignGpu, e: vec2<f32>, s: u32, u: f32, r: f32, w: PmpWindow) -> PmpTie {
-    let sr = pmp_soc_rate(u, r, d.bat_capacity_c, e.y);
+fn pmp_tie_fold(t: PmpTie, d: DesignGpu, e: vec2<f32>, s: u32, b: PmpBattery, w: PmpWindow) -> PmpTie {
+    let sr = pmp_rates(b, d.bat_capacity_c, e.y);
     var ok = sr.ok;
     if ok && w.use_window {
-        ok = !pmp_leaves_window(d, w.soc, sr.rate, w.dt);
+        ok = !pmp_leaves_window(d, w.soc, sr.w, w.dt);
     }
-    if ok && e.x + w.lambda * sr.rate <= w.band {
-        if !t.found || (w.up && sr.rate > t.rate) || (!w.up && sr.rate < t.rate) {
-            return PmpTie(s, sr.rate, true);
+    if ok && e.x + w.lambda * sr.h <= w.band {
+        if !t.found || (w.up && sr.h > t.rate) || (!w.up && sr.h < t.rate) {
+            return PmpTie(s, sr.h, true);
         }
     }
     return t;
@@ -189,17 +217,18 @@ const PMP_HULL_BAND: f32 = 1e-8;
 // the staircase, so the window must admit its most-power end `hi` too, and the band — the
 // probe's, or the f32 floor of 4e-7·|H|, with λ·dSOC/dt(lo) ≤ H ≤ H(hi) (fuel ≥ 0, dSOC/dt
 // falling as the power rises) — must be within PMP_HULL_BAND.
-fn pmp_hull_use(d: DesignGpu, soc: f32, lambda: f32, u: f32, r: f32, dt: f32, lo_power: f32, hi: vec2<f32>, probe: ProbeGpu) -> bool {
-    if soc < 0.0 || soc > 1.0 || probe.tie_band_kg_s > PMP_HULL_BAND {
+// (The hull's SOC is the one H sees, `soc_h`; the window's, `soc`.)
+fn pmp_hull_use(d: DesignGpu, soc: f32, soc_h: f32, lambda: f32, b: PmpBattery, dt: f32, lo_power: f32, hi: vec2<f32>, probe: ProbeGpu) -> bool {
+    if soc_h < 0.0 || soc_h > 1.0 || probe.tie_band_kg_s > PMP_HULL_BAND {
         return false;
     }
-    let s_lo = pmp_soc_rate(u, r, d.bat_capacity_c, lo_power);
-    let s_hi = pmp_soc_rate(u, r, d.bat_capacity_c, hi.y);
-    if !s_lo.ok || !s_hi.ok || pmp_leaves_window(d, soc, s_hi.rate, dt) {
+    let s_lo = pmp_rates(b, d.bat_capacity_c, lo_power);
+    let s_hi = pmp_rates(b, d.bat_capacity_c, hi.y);
+    if !s_lo.ok || !s_hi.ok || pmp_leaves_window(d, soc, s_hi.w, dt) {
         return false;
     }
-    let h_hi = hi.x + lambda * s_hi.rate;
-    return 4e-7 * max(abs(lambda * s_lo.rate), abs(h_hi)) <= PMP_HULL_BAND;
+    let h_hi = hi.x + lambda * s_hi.h;
+    return 4e-7 * max(abs(lambda * s_lo.h), abs(h_hi)) <= PMP_HULL_BAND;
 }
 
 // The least two H over a subgroup's lanes, each holding the least two of its entries (lane
@@ -264,6 +293,7 @@ fn main(
     let lanes = subgroupAdd(1u);
     let probe = probes[pi];
     let d = designs[probe.design];
+    let frozen = probe.costate == COSTATE_CONSTANT;
     let st0 = states[pi];
     var soc = st0.soc;
     var lambda = st0.lambda;
@@ -290,6 +320,8 @@ fn main(
         let hi = m1.yz;
         let u = battery_ocv(d, soc);
         let r = battery_resistance(d, soc);
+        let soc_h = select(soc, d.bat_soc_initial, frozen);
+        let b = PmpBattery(u, r, battery_ocv(d, soc_h), battery_resistance(d, soc_h), frozen);
         // Every admissible candidate, the front's staircase, the staircase and the candidates
         // within the band (which lie `gap` entries on, at the end of its room), or the
         // staircase's hull (right after it).
@@ -309,7 +341,7 @@ fn main(
                 if use_front == 2u {
                     n = n_strict + n_near;
                     gap = params.front_capacity - n;
-                } else if n_hull > 0u && pmp_hull_use(d, soc, lambda, u, r, dt, lo_power, hi, probe) {
+                } else if n_hull > 0u && pmp_hull_use(d, soc, soc_h, lambda, b, dt, lo_power, hi, probe) {
                     at += n_strict;
                     // The same hull in the table's hull area, next to the other steps'.
                     if params.hull_base > 0u && n_hull <= HULL_SLOT {
@@ -327,7 +359,7 @@ fn main(
         let none = PmpLeast2(INF, INF, 0u);
         var a = PmpLeast(none, none);
         for (var s = lane; s < n; s += lanes) {
-            a = pmp_least_fold(a, d, pmp_table(pmp_entry(at, s, n1, gap)), s, u, r, soc, lambda, dt);
+            a = pmp_least_fold(a, d, pmp_table(pmp_entry(at, s, n1, gap)), s, b, soc, lambda, dt);
         }
         var least = pmp_least2_reduce(a.win);
         let use_window = least.h < INF;
@@ -350,14 +382,16 @@ fn main(
         if ties {
             var t = PmpTie(best, 0.0, false);
             for (var s = lane; s < n; s += lanes) {
-                t = pmp_tie_fold(t, d, pmp_table(pmp_entry(at, s, n1, gap)), s, u, r, w);
+                t = pmp_tie_fold(t, d, pmp_table(pmp_entry(at, s, n1, gap)), s, b, w);
             }
             best = pmp_tie_reduce(t, w.up).best;
         }
         let c = pmp_table(pmp_entry(at, best, n1, gap));
         fuel += c.x * dt;
         energy += c.y * dt;
-        lambda += dt * pmp_costate_rate(d, soc, lambda, c.y);
+        if !frozen {
+            lambda += dt * pmp_costate_rate(d, soc, lambda, c.y);
+        }
         let i = battery_current(d, soc, c.y).amps;
         soc += dt * (-i / d.bat_capacity_c);
         k++;

@@ -3,13 +3,16 @@
 //! auto|gpu|cpu`. Both give the same [`EvalRecord`]s and both shoot with the same
 //! [`Shooter`]. The GPU keeps a pool of designs on the device and marches, each round, the
 //! probe every design in the pool asks for (and, on lanes that would idle, the probes it would
-//! ask for next), so there is no host round trip per design.
+//! ask for next), so there is no host round trip per design. Each design is shot twice, with
+//! the SOC-dependent co-state and with the constant one of `ecms` (each probe says which), and
+//! the better charge-sustaining result is kept, as the CPU's `pmp` does
+//! ([`crate::control::pmp::pmp_shoot_both`]).
 
 use std::sync::Once;
 
 use bytemuck::Zeroable;
 
-use crate::control::pmp::{pmp_lambda_guess, March};
+use crate::control::pmp::{costate_model_name, pick_shot, pmp_lambda_guess, BatteryModel, March};
 use crate::control::shooting::Shooter;
 use crate::control::OptimalParams;
 use crate::cpu::pmp_sweep::pmp_step_loops;
@@ -23,8 +26,8 @@ use crate::gpu::kernel::{
     workgroups_for, Binding, Bound, ComputeKernel, TexelTable, TEXEL_ROW,
 };
 use crate::layout::{
-    candidate_slots, kernel_source, march_loop_budget, march_segments, step_entries, DesignGpu,
-    ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu, HULL_SLOT, MARCH_INFO_WORDS,
+    candidate_slots, costate_code, kernel_source, march_loop_budget, march_segments, step_entries,
+    DesignGpu, ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu, HULL_SLOT, MARCH_INFO_WORDS,
 };
 use crate::model::Vehicle;
 use crate::sim::UNMET_TOL_NM;
@@ -306,7 +309,8 @@ impl GpuSweep {
         self.ctx.label()
     }
 
-    /// Every design on every cycle under `pmp`, in the order of [`evaluate_designs`].
+    /// Every design on every cycle under `pmp` (both co-states shot, the better kept), in the
+    /// order of [`evaluate_designs`].
     pub fn evaluate(
         &self,
         designs: &[Design],
@@ -516,16 +520,18 @@ impl GpuSweep {
             let mut frontier = std::collections::VecDeque::new();
             for (k, slot) in slots.iter_mut().enumerate() {
                 if let Some(s) = slot {
-                    if let Some(p) = s.shooter.next_probe() {
-                        probes.push(probe_gpu(k, p.lambda0, p.tie.soc, p.tie.band_kg_s));
-                        owners.push(k);
-                        frontier.push_back((k, s.shooter.clone()));
+                    for (m, sh) in s.shooters.iter_mut() {
+                        if let Some(p) = sh.next_probe() {
+                            probes.push(probe_gpu(k, p.lambda0, p.tie.soc, p.tie.band_kg_s, *m));
+                            owners.push(k);
+                            frontier.push_back((k, *m, sh.clone()));
+                        }
                     }
                 }
             }
             let mut tries = 0;
             while probes.len() < lanes && tries < 4 * lanes {
-                let Some((k, sh)) = frontier.pop_front() else {
+                let Some((k, m, sh)) = frontier.pop_front() else {
                     break;
                 };
                 for above in [true, false] {
@@ -533,7 +539,7 @@ impl GpuSweep {
                     let Some((next, p)) = sh.speculate(above) else {
                         continue;
                     };
-                    let g = probe_gpu(k, p.lambda0, p.tie.soc, p.tie.band_kg_s);
+                    let g = probe_gpu(k, p.lambda0, p.tie.soc, p.tie.band_kg_s, m);
                     let s = slots[k].as_ref().expect("owner");
                     let queued = probes
                         .iter()
@@ -543,7 +549,7 @@ impl GpuSweep {
                         probes.push(g);
                         owners.push(k);
                     }
-                    frontier.push_back((k, next));
+                    frontier.push_back((k, m, next));
                 }
             }
             if probes.is_empty() {
@@ -805,17 +811,20 @@ pub struct UploadedTable {
     hull_base: u32,
 }
 
-/// One design in the device pool: its shooting, its table's step info, and every probe it
-/// has marched (the chosen one's state gives the record, with no march again).
+/// One design in the device pool: its two shootings (the SOC-dependent co-state, then the
+/// constant one), its table's step info, and every probe it has marched (the chosen one's
+/// state gives the record, with no march again).
 struct PoolSlot {
     design: usize,
     vehicle: Vehicle,
     gpu: DesignGpu,
-    shooter: Shooter,
+    shooters: [(BatteryModel, Shooter); 2],
     info: Vec<[f32; 4]>,
     /// Candidate evaluations of one march (the fronts' lengths).
     evals_per_march: u64,
     marched: Vec<(ProbeGpu, ProbeStateGpu)>,
+    /// The charge-sustaining tolerance the record's verdict is held to.
+    tol: f64,
 }
 
 impl PoolSlot {
@@ -826,40 +835,53 @@ impl PoolSlot {
             design,
             vehicle,
             gpu,
-            shooter,
+            shooters: [
+                (BatteryModel::Variable, shooter.clone()),
+                (BatteryModel::Constant, shooter),
+            ],
             info: Vec::new(),
             evals_per_march: 0,
             marched: Vec::new(),
+            tol: opt.soc_tolerance,
         }
     }
 
     /// The march of probe `g`, if one was made (the kernel sees only the f32 probe, so an
     /// equal f32 probe marches alike).
     fn lookup(&self, g: &ProbeGpu) -> Option<ProbeStateGpu> {
-        self.marched
-            .iter()
-            .find(|(p, _)| same_probe(p, g))
-            .map(|(_, r)| *r)
+        marched_state(&self.marched, g)
     }
 
-    /// Feeds the shooting every probe it asks for that has been marched; true when it is over.
+    /// Feeds both shootings every probe they ask for that has been marched; true when both
+    /// are over.
     fn advance(&mut self) -> bool {
-        loop {
-            let Some(p) = self.shooter.next_probe() else {
-                return true;
-            };
-            let Some(r) = self.lookup(&probe_gpu(0, p.lambda0, p.tie.soc, p.tie.band_kg_s)) else {
-                return false;
-            };
-            let evals = self.evals_per_march;
-            self.shooter.feed(march_of(&r, evals));
+        let mut over = true;
+        let evals = self.evals_per_march;
+        for (m, sh) in self.shooters.iter_mut() {
+            while let Some(p) = sh.next_probe() {
+                let g = probe_gpu(0, p.lambda0, p.tie.soc, p.tie.band_kg_s, *m);
+                let Some(r) = marched_state(&self.marched, &g) else {
+                    over = false;
+                    break;
+                };
+                sh.feed(march_of(&r, evals));
+            }
         }
+        over
     }
 
-    /// The record of a design whose shooting is over.
+    /// The record of a design whose shootings are over: the better of the two.
     fn record(&self, c: &Cycle, steps: &[crate::cycle::Step], distance_m: f64) -> EvalRecord {
-        let shot = self.shooter.shot().expect("shooting finished");
-        let chosen = probe_gpu(0, shot.lambda0, shot.tie.soc, shot.tie.band_kg_s);
+        let shot_of = |i: usize| {
+            self.shooters[i]
+                .1
+                .shot()
+                .expect("shooting finished")
+                .clone()
+        };
+        let (model, shot) = pick_shot(shot_of(0), shot_of(1), self.vehicle.battery.soc_initial);
+        let shot = &shot;
+        let chosen = probe_gpu(0, shot.lambda0, shot.tie.soc, shot.tie.band_kg_s, model);
         let r = self.lookup(&chosen).expect("the chosen probe was marched");
         let v = &self.vehicle;
         let info = &self.info;
@@ -872,7 +894,13 @@ impl PoolSlot {
         let fuel_kg = f64::from(r.fuel_kg);
         let fuel_l = fuel_kg / v.engine.fuel_density_kg_per_l;
         let fuel_j = fuel_kg * v.engine.lhv_j_per_kg;
-        let mut reason = shot.reason.clone();
+        let (converged, off) = crate::evaluate::converged_verdict(
+            Some(shot.converged),
+            v.battery.soc_initial,
+            f64::from(r.soc),
+            self.tol,
+        );
+        let mut reason = shot.reason.clone().or(off);
         if unmet_s > 0.0 {
             let first = info
                 .iter()
@@ -913,18 +941,30 @@ impl PoolSlot {
             },
             lambda0: Some(shot.lambda0),
             shooting_iterations: Some(shot.iterations),
-            converged: Some(shot.converged),
+            converged,
             unmet_demand_s: unmet_s,
             feasible: reason.is_none(),
             infeasible_reason: reason,
             candidate_evaluations: shot.evaluations,
+            costate_model: Some(costate_model_name(model).to_string()),
         }
     }
 }
 
+/// The state `marched` holds for a probe marching alike with `g`, if any.
+fn marched_state(marched: &[(ProbeGpu, ProbeStateGpu)], g: &ProbeGpu) -> Option<ProbeStateGpu> {
+    marched
+        .iter()
+        .find(|(p, _)| same_probe(p, g))
+        .map(|(_, r)| *r)
+}
+
 /// Whether two probes march alike on their designs (everything but the design index).
 fn same_probe(a: &ProbeGpu, b: &ProbeGpu) -> bool {
-    a.lambda0 == b.lambda0 && a.tie_soc == b.tie_soc && a.tie_band_kg_s == b.tie_band_kg_s
+    a.lambda0 == b.lambda0
+        && a.tie_soc == b.tie_soc
+        && a.tie_band_kg_s == b.tie_band_kg_s
+        && a.costate == b.costate
 }
 
 /// Candidates a march searches at a step with this step info, as most steps do: the front's
@@ -954,12 +994,13 @@ fn speculation_lanes(ctx: &GpuContext) -> usize {
     }
 }
 
-fn probe_gpu(design: usize, lambda0: f64, tie_soc: f64, band: f64) -> ProbeGpu {
+fn probe_gpu(design: usize, lambda0: f64, tie_soc: f64, band: f64, m: BatteryModel) -> ProbeGpu {
     ProbeGpu {
         design: design as u32,
         lambda0: lambda0 as f32,
         tie_soc: tie_soc as f32,
         tie_band_kg_s: band as f32,
+        costate: costate_code(m),
     }
 }
 

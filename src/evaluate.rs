@@ -37,6 +37,30 @@ pub struct EvalRecord {
     pub infeasible_reason: Option<String>,
     /// Hamiltonian-candidate evaluations spent (planning and the final pass).
     pub candidate_evaluations: u64,
+    /// Which co-state gave the applied `pmp` result: `pmp` (SOC-dependent) or `ecms` (constant);
+    /// None for other controllers.
+    pub costate_model: Option<String>,
+}
+
+/// The verdict of an optimal controller's result held to what it claims: a result reported as
+/// converged whose final SOC is off SOC(0) by more than `tol` is not converged (the reason says
+/// by how much). Returns (converged, reason to add).
+pub fn converged_verdict(
+    converged: Option<bool>,
+    soc_initial: f64,
+    soc_final: f64,
+    tol: f64,
+) -> (Option<bool>, Option<String>) {
+    let off = soc_final - soc_initial;
+    match converged {
+        Some(true) if off.abs() > tol => (
+            Some(false),
+            Some(format!(
+                "not charge-sustaining: SOC(t_f) − SOC(0) = {off:+.5} beyond the tolerance {tol}"
+            )),
+        ),
+        c => (c, None),
+    }
 }
 
 /// Evaluates every design on every cycle under `controller`.
@@ -61,7 +85,16 @@ pub fn evaluate_designs(
                     let mut ctrl = control::build_with(controller, d, opt)?;
                     let s = simulate(&v, c, ctrl.as_mut(), false).summary;
                     let mut reason = s.control.infeasible_reason.clone();
-                    let sustaining = match s.control.converged {
+                    let (converged, off) = converged_verdict(
+                        s.control.converged,
+                        s.soc_initial,
+                        s.soc_final,
+                        opt.soc_tolerance,
+                    );
+                    if reason.is_none() {
+                        reason = off;
+                    }
+                    let sustaining = match converged {
                         Some(ok) => ok,
                         None => s.charge_sustaining,
                     };
@@ -95,11 +128,12 @@ pub fn evaluate_designs(
                         delta_e_over_fuel: s.delta_e_over_fuel,
                         lambda0: s.control.lambda0,
                         shooting_iterations: s.control.shooting_iterations,
-                        converged: s.control.converged,
+                        converged,
                         unmet_demand_s: s.unmet_demand_s,
                         feasible: reason.is_none(),
                         infeasible_reason: reason,
                         candidate_evaluations: s.control.candidate_evaluations,
+                        costate_model: s.control.costate_model.map(str::to_string),
                     })
                 })
                 .collect()

@@ -316,6 +316,25 @@ pub struct ProbeGpu {
     pub lambda0: f32,
     pub tie_soc: f32,
     pub tie_band_kg_s: f32,
+    /// Which co-state the probe marches with: [`COSTATE_SOC_DEPENDENT`] (`pmp`: λ' = −∂H/∂SOC,
+    /// U_o(SOC), R_i(SOC) in H) or [`COSTATE_CONSTANT`] (`ecms`: λ constant, U_o and R_i of
+    /// the design's initial SOC in H; the window still sees the SOC's own).
+    pub costate: u32,
+}
+
+/// [`ProbeGpu::costate`] of a SOC-dependent co-state (`pmp`). Mirrored in
+/// `shaders/shared/layout.wgsl`.
+pub const COSTATE_SOC_DEPENDENT: u32 = 0;
+/// [`ProbeGpu::costate`] of a constant co-state (`ecms`). Mirrored in
+/// `shaders/shared/layout.wgsl`.
+pub const COSTATE_CONSTANT: u32 = 1;
+
+/// The [`ProbeGpu::costate`] of a co-state model.
+pub fn costate_code(m: crate::control::pmp::BatteryModel) -> u32 {
+    match m {
+        crate::control::pmp::BatteryModel::Variable => COSTATE_SOC_DEPENDENT,
+        crate::control::pmp::BatteryModel::Constant => COSTATE_CONSTANT,
+    }
 }
 
 /// The state of one probe's march, carried between the dispatches that march a cycle in
@@ -552,11 +571,11 @@ mod tests {
 
     #[test]
     fn sizes_match_the_wgsl_structs() {
-        // Sizes of the WGSL structs (all 4-byte scalars): 56, 8, 16, 4 and 8 scalars.
+        // Sizes of the WGSL structs (all 4-byte scalars): 56, 8, 16, 5 and 8 scalars.
         assert_eq!(std::mem::size_of::<DesignGpu>(), 56 * 4);
         assert_eq!(std::mem::size_of::<StepGpu>(), 32);
         assert_eq!(std::mem::size_of::<SweepParamsGpu>(), 64);
-        assert_eq!(std::mem::size_of::<ProbeGpu>(), 16);
+        assert_eq!(std::mem::size_of::<ProbeGpu>(), 20);
         assert_eq!(std::mem::size_of::<ProbeStateGpu>(), 32);
         assert_eq!(std::mem::size_of::<DesignGpu>() % 16, 0);
         assert_eq!(candidate_slots(16, 32), 544);
@@ -644,7 +663,9 @@ mod tests {
                 ref e => panic!("{name}: not a u32 or f32 literal: {e:?}"),
             }
         };
-        let pairs: [(&str, f64); 6] = [
+        let pairs: [(&str, f64); 8] = [
+            ("COSTATE_SOC_DEPENDENT", f64::from(COSTATE_SOC_DEPENDENT)),
+            ("COSTATE_CONSTANT", f64::from(COSTATE_CONSTANT)),
             ("FRONT_CAPACITY", f64::from(FRONT_CAPACITY)),
             ("STEP_INFO_HULL_UNIT", f64::from(STEP_INFO_HULL_UNIT)),
             ("MARCH_INFO_WORDS", MARCH_INFO_WORDS as f64),

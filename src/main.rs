@@ -127,14 +127,24 @@ enum Command {
         json: bool,
     },
     /// Evaluate random sizings on both backends (GPU and CPU reference) and report the
-    /// differences in fuel, final SOC and feasibility verdicts.
+    /// differences in fuel, final SOC and feasibility verdicts; with `--against dp`, hold the
+    /// `pmp` controller to the DP yardstick (and its refinement) and to `ecms` instead.
     Validate {
-        /// Number of random sizings.
-        #[arg(long, default_value_t = 200)]
-        designs: usize,
-        /// Cycles, comma-separated.
-        #[arg(long, value_delimiter = ',', default_value = "udds,hwfet,nycc")]
-        cycles: Vec<String>,
+        /// Number of random sizings (default 200; 50 with `--against dp`).
+        #[arg(long)]
+        designs: Option<usize>,
+        /// Cycles, comma-separated (default udds,hwfet,nycc; udds,hwfet,us06 with `--against dp`).
+        #[arg(long, value_delimiter = ',')]
+        cycles: Option<Vec<String>>,
+        /// `dp`: compare `pmp` (CPU, and GPU with `--gpu`) with DP and `ecms` on the CPU.
+        #[arg(long)]
+        against: Option<String>,
+        /// With `--against dp`: also run DP at its SOC step divided by this (1: not).
+        #[arg(long, default_value_t = 4)]
+        refine: u32,
+        /// With `--against dp`: also evaluate `pmp` on the GPU sweep.
+        #[arg(long)]
+        gpu: bool,
         /// Seed of the random sizings.
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -305,20 +315,38 @@ fn run(cli: Cli) -> Result<()> {
         Command::Validate {
             designs,
             cycles,
+            against,
+            refine,
+            gpu,
             seed,
             fallback_adapter,
             optimal,
             out,
             json,
-        } => cmd_validate(
-            designs,
-            &cycles,
-            seed,
-            fallback_adapter,
-            &optimal.params(),
-            out,
-            json,
-        ),
+        } => match against.as_deref() {
+            None => cmd_validate(
+                designs.unwrap_or(200),
+                &cycles.unwrap_or_else(|| vec!["udds".into(), "hwfet".into(), "nycc".into()]),
+                seed,
+                fallback_adapter,
+                &optimal.params(),
+                out,
+                json,
+            ),
+            Some("dp") => cmd_validate_dp(
+                designs.unwrap_or(50),
+                &cycles.unwrap_or_else(|| vec!["udds".into(), "hwfet".into(), "us06".into()]),
+                seed,
+                refine,
+                gpu.then(|| hevx::gpu::device::AdapterChoice::from_env(fallback_adapter)),
+                &optimal.params(),
+                out,
+                json,
+            ),
+            Some(other) => {
+                anyhow::bail!("--against: value `{other}`: unknown reference (known: dp)")
+            }
+        },
         Command::Bench {
             backend,
             fallback_adapter,
@@ -720,6 +748,102 @@ fn cmd_validate(
             report.feasibility_disagreements
         );
     }
+    Ok(())
+}
+
+/// `hevx validate --against dp`: the optimality study of `hevx::validate::optimality_study`.
+#[allow(clippy::too_many_arguments)]
+fn cmd_validate_dp(
+    n: usize,
+    cycle_names: &[String],
+    seed: u64,
+    refine: u32,
+    gpu: Option<hevx::gpu::device::AdapterChoice>,
+    opt: &hevx::control::OptimalParams,
+    out: Option<PathBuf>,
+    json: bool,
+) -> Result<()> {
+    opt.validate()?;
+    if refine == 0 {
+        anyhow::bail!("--refine: value 0: must be at least 1 (1: no refined DP)");
+    }
+    let (designs, cycles) = random_workload(n, seed, cycle_names)?;
+    let t0 = std::time::Instant::now();
+    let (gpu_records, adapter) = match &gpu {
+        Some(choice) => {
+            let g = hevx::backend::GpuSweep::open(choice)?;
+            (Some(g.evaluate(&designs, &cycles, opt)?), Some(g.adapter()))
+        }
+        None => (None, None),
+    };
+    let rows =
+        hevx::validate::optimality_study(&designs, &cycles, opt, refine, gpu_records.as_deref())?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    let summary = hevx::validate::summarise_optimal(&rows, opt.soc_tolerance);
+    if let Some(path) = &out {
+        hevx::validate::write_optimal_rows(path, &rows)?;
+    }
+    if json {
+        let j = serde_json::json!({
+            "designs": n,
+            "seed": seed,
+            "cycles": cycle_names,
+            "dp_soc_step": opt.dp_soc_step,
+            "dp_refined_soc_step": (refine > 1).then(|| opt.dp_soc_step / f64::from(refine)),
+            "adapter": adapter,
+            "wall_s": wall_s,
+            "summary": summary,
+        });
+        println!("{}", serde_json::to_string_pretty(&j)?);
+        return Ok(());
+    }
+    println!(
+        "{n} random sizings (seed {seed}), DP SOC step {} (refined {}), {wall_s:.0} s{}",
+        opt.dp_soc_step,
+        if refine > 1 {
+            format!("{}", opt.dp_soc_step / f64::from(refine))
+        } else {
+            "not run".into()
+        },
+        adapter.map_or(String::new(), |a| format!(", GPU {a}"))
+    );
+    println!("gaps in % of fuel; reference = min(DP, refined DP, converged ecms)");
+    println!(
+        "{:<8} {:>5} {:>5} {:>9} {:>9} {:>14} {:>14} {:>14} {:>14} {:>12} {:>9} {:>9}",
+        "cycle",
+        "pairs",
+        "dp_ok",
+        "pmp_conv",
+        "ecms_conv",
+        "pmp_gap_max",
+        "pmp_gap_p99",
+        "ecms_dp_max",
+        "dp_refine_max",
+        "dp_above_max",
+        "gpu_cpu",
+        "gpu_gap"
+    );
+    for s in &summary {
+        println!(
+            "{:<8} {:>5} {:>5} {:>9} {:>9} {:>14.3} {:>14.3} {:>14.3} {:>14.3} {:>12.3} {:>9.3} {:>9.3}",
+            s.cycle,
+            s.pairs,
+            s.dp_feasible,
+            format!("{} ({})", s.pmp_converged, s.pmp_won_by_ecms_costate),
+            s.ecms_converged,
+            100.0 * s.pmp_gap_max,
+            100.0 * s.pmp_gap_p99,
+            100.0 * s.ecms_gap_dp_max,
+            100.0 * s.dp_refinement_max,
+            100.0 * s.dp_above_best_max,
+            100.0 * s.gpu_cpu_max,
+            100.0 * s.gpu_gap_max
+        );
+    }
+    println!("pmp_conv (n): converged, n of them by the constant co-state");
+    let bad_tol: usize = summary.iter().map(|s| s.converged_beyond_tolerance).sum();
+    let bad_ecms: usize = summary.iter().map(|s| s.ecms_sustaining_pmp_not).sum();
+    println!("converged beyond the SOC tolerance: {bad_tol}; ecms charge-sustaining but pmp not: {bad_ecms}");
     Ok(())
 }
 

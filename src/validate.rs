@@ -107,3 +107,276 @@ pub fn write_pairs(path: &Path, gpu: &[EvalRecord], cpu: &[EvalRecord]) -> Resul
         w.flush()
     })
 }
+
+/// One (design, cycle) of the optimality study: the applied `pmp` result against `ecms` and
+/// the DP yardstick (at the given SOC step and, where asked, a refined one), all on the CPU
+/// reference path with the same candidate grid, and the GPU's `pmp` where one was run.
+#[derive(Debug, Clone, Serialize)]
+pub struct OptimalRow {
+    pub design_id: usize,
+    pub cycle: String,
+    pub displacement_l: f64,
+    pub isa_peak_power_kw: f64,
+    pub battery_strings: u32,
+    pub final_drive_ratio: f64,
+    pub pmp_fuel_kg: f64,
+    pub pmp_delta_soc: f64,
+    pub pmp_converged: bool,
+    pub pmp_costate_model: Option<String>,
+    pub ecms_fuel_kg: f64,
+    pub ecms_converged: bool,
+    pub dp_fuel_kg: f64,
+    pub dp_delta_soc: f64,
+    pub dp_feasible: bool,
+    /// DP at the refined SOC step (NaN where not run).
+    pub dp_refined_fuel_kg: f64,
+    /// The GPU sweep's `pmp` (NaN where not run).
+    pub gpu_pmp_fuel_kg: f64,
+    pub gpu_pmp_converged: Option<bool>,
+    pub gpu_pmp_costate_model: Option<String>,
+}
+
+impl OptimalRow {
+    /// The reference: the least of DP (refined where run) and a converged `ecms`, kg.
+    pub fn reference_kg(&self) -> f64 {
+        let dp = if self.dp_refined_fuel_kg.is_finite() {
+            self.dp_fuel_kg.min(self.dp_refined_fuel_kg)
+        } else {
+            self.dp_fuel_kg
+        };
+        if self.ecms_converged {
+            dp.min(self.ecms_fuel_kg)
+        } else {
+            dp
+        }
+    }
+}
+
+/// Evaluates `designs` on `cycles` under `pmp`, `ecms` and `dp` (and `dp` at `opt.dp_soc_step /
+/// refine` where `refine` > 1) on the CPU reference path; `gpu`, where given, are the GPU
+/// sweep's `pmp` records of the same designs and cycles in the same order.
+pub fn optimality_study(
+    designs: &[crate::design::Design],
+    cycles: &[crate::cycle::Cycle],
+    opt: &crate::control::OptimalParams,
+    refine: u32,
+    gpu: Option<&[EvalRecord]>,
+) -> Result<Vec<OptimalRow>> {
+    use crate::evaluate::evaluate_designs;
+    let pmp = evaluate_designs(designs, cycles, "pmp", opt)?;
+    let ecms = evaluate_designs(designs, cycles, "ecms", opt)?;
+    let dp = evaluate_designs(designs, cycles, "dp", opt)?;
+    let dp_fine = if refine > 1 {
+        let fine = crate::control::OptimalParams {
+            dp_soc_step: opt.dp_soc_step / f64::from(refine),
+            ..opt.clone()
+        };
+        Some(evaluate_designs(designs, cycles, "dp", &fine)?)
+    } else {
+        None
+    };
+    let mut rows = Vec::with_capacity(pmp.len());
+    for (i, p) in pmp.iter().enumerate() {
+        let (e, d) = (&ecms[i], &dp[i]);
+        let des = &designs[p.design_id];
+        let g = gpu.map(|g| &g[i]);
+        rows.push(OptimalRow {
+            design_id: p.design_id,
+            cycle: p.cycle.clone(),
+            displacement_l: des.engine.displacement_l,
+            isa_peak_power_kw: des.isa.peak_power_kw,
+            battery_strings: des.battery.strings,
+            final_drive_ratio: des.driveline.final_drive_ratio,
+            pmp_fuel_kg: p.fuel_kg,
+            pmp_delta_soc: p.soc_final - p.soc_initial,
+            pmp_converged: p.converged == Some(true),
+            pmp_costate_model: p.costate_model.clone(),
+            ecms_fuel_kg: e.fuel_kg,
+            ecms_converged: e.converged == Some(true),
+            dp_fuel_kg: d.fuel_kg,
+            dp_delta_soc: d.soc_final - d.soc_initial,
+            dp_feasible: d.feasible,
+            dp_refined_fuel_kg: dp_fine.as_ref().map_or(f64::NAN, |f| f[i].fuel_kg),
+            gpu_pmp_fuel_kg: g.map_or(f64::NAN, |g| g.fuel_kg),
+            gpu_pmp_converged: g.and_then(|g| g.converged),
+            gpu_pmp_costate_model: g.and_then(|g| g.costate_model.clone()),
+        });
+    }
+    Ok(rows)
+}
+
+/// Largest value and 99th percentile (nearest rank) of `x`; (NaN, NaN) when empty.
+pub fn max_p99(x: &[f64]) -> (f64, f64) {
+    if x.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut v = x.to_vec();
+    v.sort_by(f64::total_cmp);
+    let k = ((v.len() as f64 * 0.99).ceil() as usize).clamp(1, v.len()) - 1;
+    (v[v.len() - 1], v[k])
+}
+
+/// The distribution of one cycle's rows of the optimality study. Gaps are relative fuel
+/// differences (0.01 = 1 %).
+#[derive(Debug, Clone, Serialize)]
+pub struct OptimalSummary {
+    pub cycle: String,
+    pub pairs: usize,
+    /// Pairs DP finds feasible (the gaps are over these).
+    pub dp_feasible: usize,
+    pub pmp_converged: usize,
+    pub ecms_converged: usize,
+    /// Converged `pmp` results whose co-state was the constant one.
+    pub pmp_won_by_ecms_costate: usize,
+    /// `pmp` (converged) against min(DP, converged `ecms`): max and 99th percentile.
+    pub pmp_gap_max: f64,
+    pub pmp_gap_p99: f64,
+    /// `ecms` (converged) against DP.
+    pub ecms_gap_dp_max: f64,
+    pub ecms_gap_dp_p99: f64,
+    /// |DP / refined DP − 1|: max and 99th percentile (NaN where not refined).
+    pub dp_refinement_max: f64,
+    pub dp_refinement_p99: f64,
+    /// DP above the better converged of `pmp` and `ecms` (positive: DP loses), max.
+    pub dp_above_best_max: f64,
+    /// Converged results with |ΔSOC| beyond the tolerance (must be 0).
+    pub converged_beyond_tolerance: usize,
+    /// Designs `ecms` makes charge-sustaining that `pmp` reports not converged (must be 0).
+    pub ecms_sustaining_pmp_not: usize,
+    /// GPU `pmp` against CPU `pmp` where both converged: max |relative difference|, and the
+    /// converged GPU results against the reference (NaN where no GPU run).
+    pub gpu_cpu_max: f64,
+    pub gpu_gap_max: f64,
+    pub gpu_converged: usize,
+}
+
+/// The per-cycle distributions of `rows` (in the order the cycles first appear).
+pub fn summarise_optimal(rows: &[OptimalRow], soc_tolerance: f64) -> Vec<OptimalSummary> {
+    let mut cycles: Vec<String> = Vec::new();
+    for r in rows {
+        if !cycles.contains(&r.cycle) {
+            cycles.push(r.cycle.clone());
+        }
+    }
+    cycles
+        .into_iter()
+        .map(|c| {
+            let rs: Vec<&OptimalRow> = rows.iter().filter(|r| r.cycle == c).collect();
+            let ok: Vec<&OptimalRow> = rs.iter().copied().filter(|r| r.dp_feasible).collect();
+            let pmp_gaps: Vec<f64> = ok
+                .iter()
+                .filter(|r| r.pmp_converged)
+                .map(|r| r.pmp_fuel_kg / r.reference_kg() - 1.0)
+                .collect();
+            let ecms_gaps: Vec<f64> = ok
+                .iter()
+                .filter(|r| r.ecms_converged)
+                .map(|r| r.ecms_fuel_kg / r.dp_fuel_kg - 1.0)
+                .collect();
+            let refine: Vec<f64> = ok
+                .iter()
+                .filter(|r| r.dp_refined_fuel_kg.is_finite())
+                .map(|r| (r.dp_fuel_kg / r.dp_refined_fuel_kg - 1.0).abs())
+                .collect();
+            let dp_above: Vec<f64> = ok
+                .iter()
+                .filter_map(|r| {
+                    let mut best = f64::INFINITY;
+                    if r.pmp_converged {
+                        best = best.min(r.pmp_fuel_kg);
+                    }
+                    if r.ecms_converged {
+                        best = best.min(r.ecms_fuel_kg);
+                    }
+                    best.is_finite().then(|| r.dp_fuel_kg / best - 1.0)
+                })
+                .collect();
+            let gpu_rows: Vec<&OptimalRow> = ok
+                .iter()
+                .copied()
+                .filter(|r| r.gpu_pmp_fuel_kg.is_finite())
+                .collect();
+            let gpu_cpu: Vec<f64> = gpu_rows
+                .iter()
+                .filter(|r| r.pmp_converged && r.gpu_pmp_converged == Some(true))
+                .map(|r| (r.gpu_pmp_fuel_kg / r.pmp_fuel_kg - 1.0).abs())
+                .collect();
+            let gpu_gap: Vec<f64> = gpu_rows
+                .iter()
+                .filter(|r| r.gpu_pmp_converged == Some(true))
+                .map(|r| r.gpu_pmp_fuel_kg / r.reference_kg() - 1.0)
+                .collect();
+            OptimalSummary {
+                cycle: c.clone(),
+                pairs: rs.len(),
+                dp_feasible: ok.len(),
+                pmp_converged: rs.iter().filter(|r| r.pmp_converged).count(),
+                ecms_converged: rs.iter().filter(|r| r.ecms_converged).count(),
+                pmp_won_by_ecms_costate: rs
+                    .iter()
+                    .filter(|r| r.pmp_converged && r.pmp_costate_model.as_deref() == Some("ecms"))
+                    .count(),
+                pmp_gap_max: max_p99(&pmp_gaps).0,
+                pmp_gap_p99: max_p99(&pmp_gaps).1,
+                ecms_gap_dp_max: max_p99(&ecms_gaps).0,
+                ecms_gap_dp_p99: max_p99(&ecms_gaps).1,
+                dp_refinement_max: max_p99(&refine).0,
+                dp_refinement_p99: max_p99(&refine).1,
+                dp_above_best_max: max_p99(&dp_above).0,
+                converged_beyond_tolerance: rs
+                    .iter()
+                    .filter(|r| r.pmp_converged && r.pmp_delta_soc.abs() > soc_tolerance)
+                    .count(),
+                ecms_sustaining_pmp_not: rs
+                    .iter()
+                    .filter(|r| r.ecms_converged && !r.pmp_converged)
+                    .count(),
+                gpu_cpu_max: max_p99(&gpu_cpu).0,
+                gpu_gap_max: max_p99(&gpu_gap).0,
+                gpu_converged: gpu_rows
+                    .iter()
+                    .filter(|r| r.gpu_pmp_converged == Some(true))
+                    .count(),
+            }
+        })
+        .collect()
+}
+
+/// Writes the optimality study's rows as CSV (atomically).
+pub fn write_optimal_rows(path: &Path, rows: &[OptimalRow]) -> Result<()> {
+    atomic_write(path, |f| {
+        use std::io::Write;
+        let mut w = std::io::BufWriter::new(f);
+        writeln!(
+            w,
+            "design_id,cycle,displacement_l,isa_peak_power_kw,battery_strings,final_drive_ratio,pmp_fuel_kg,pmp_delta_soc,pmp_converged,pmp_costate_model,ecms_fuel_kg,ecms_converged,dp_fuel_kg,dp_delta_soc,dp_feasible,dp_refined_fuel_kg,gpu_pmp_fuel_kg,gpu_pmp_converged,gpu_pmp_costate_model,pmp_gap_rel"
+        )?;
+        for r in rows {
+            writeln!(
+                w,
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                r.design_id,
+                r.cycle,
+                r.displacement_l,
+                r.isa_peak_power_kw,
+                r.battery_strings,
+                r.final_drive_ratio,
+                r.pmp_fuel_kg,
+                r.pmp_delta_soc,
+                r.pmp_converged,
+                r.pmp_costate_model.as_deref().unwrap_or(""),
+                r.ecms_fuel_kg,
+                r.ecms_converged,
+                r.dp_fuel_kg,
+                r.dp_delta_soc,
+                r.dp_feasible,
+                r.dp_refined_fuel_kg,
+                r.gpu_pmp_fuel_kg,
+                r.gpu_pmp_converged.map_or(String::new(), |b| b.to_string()),
+                r.gpu_pmp_costate_model.as_deref().unwrap_or(""),
+                r.pmp_fuel_kg / r.reference_kg() - 1.0
+            )?;
+        }
+        w.flush()
+    })
+}

@@ -391,9 +391,19 @@ fn march_matches_the_twin(g: &GpuSweep) {
                 lambda0: l * f,
                 tie_soc,
                 tie_band_kg_s: band,
+                costate: hevx::layout::COSTATE_SOC_DEPENDENT,
             });
         }
     }
+    // The same probes with the constant co-state of `ecms`.
+    let constant: Vec<_> = probes
+        .iter()
+        .map(|p| hevx::layout::ProbeGpu {
+            costate: hevx::layout::COSTATE_CONSTANT,
+            ..*p
+        })
+        .collect();
+    probes.extend(constant);
     let got = g
         .march_table(&gd, &gs, &table, &info, &probes, &opt)
         .unwrap();

@@ -307,3 +307,63 @@ fn bulk_evaluation_equals_one_by_one() {
     // An unknown controller is rejected before any work.
     assert!(evaluate_designs(&designs, &cycles, "magic", &opt).is_err());
 }
+
+/// The cheap end of the mild-hybrid ranges, where SOC runs into its ceiling: engine 3.2 L, ISA
+/// 50 kW, 2 strings, final drive 4.0 on UDDS. Marched with the SOC-dependent co-state alone,
+/// `pmp` wastes regeneration at the ceiling and lands 2.55 % above DP; keeping the better
+/// charge-sustaining of its two shootings (here the constant co-state's), it is within 0.5 %
+/// of DP, charge-sustaining within the tolerance, and says which co-state won.
+#[test]
+fn pmp_at_the_soc_ceiling_is_within_half_a_percent_of_dp() {
+    let mut d = Design::baseline();
+    d.engine.displacement_l = 3.2;
+    d.isa.peak_power_kw = 50.0;
+    d.battery.strings = 2;
+    d.driveline.final_drive_ratio = 4.0;
+    let opt = OptimalParams::default();
+    let c = cycle::built_in("udds").unwrap();
+    let dp = run(&d, &c, "dp", &opt);
+    let pmp = run(&d, &c, "pmp", &opt);
+    let ecms = run(&d, &c, "ecms", &opt);
+    let gap = pmp.fuel_kg / dp.fuel_kg - 1.0;
+    println!(
+        "dp {:.5} kg, pmp {:.5} kg ({:+.3} %, co-state {:?}), ecms {:.5} kg",
+        dp.fuel_kg,
+        pmp.fuel_kg,
+        100.0 * gap,
+        pmp.control.costate_model,
+        ecms.fuel_kg
+    );
+    assert_eq!(pmp.control.converged, Some(true));
+    assert!((pmp.soc_final - pmp.soc_initial).abs() <= opt.soc_tolerance);
+    assert!(gap.abs() <= 0.005, "pmp {:+.3} % from dp", 100.0 * gap);
+    assert!(pmp.fuel_kg <= ecms.fuel_kg * (1.0 + 1e-9) || ecms.control.converged != Some(true));
+    assert!(pmp.control.costate_model.is_some());
+}
+
+/// The standing accuracy check, CI-sized (`hevx validate --against dp` runs the full sample):
+/// 6 seeded random sizings over the mild-hybrid ranges on UDDS and HWFET. Every `pmp` result
+/// reported as converged is within 0.5 % of min(DP, ECMS) and within the SOC tolerance; no
+/// design `ecms` makes charge-sustaining is reported not converged by `pmp`; DP never loses to
+/// the better of `pmp` and `ecms` by more than 0.1 %.
+#[test]
+fn pmp_is_within_half_a_percent_of_dp_and_ecms_on_random_sizings() {
+    use hevx::evaluate::{random_designs, DesignRanges};
+    let designs = random_designs(6, 24, &DesignRanges::default());
+    let cycles = vec![
+        cycle::built_in("udds").unwrap(),
+        cycle::built_in("hwfet").unwrap(),
+    ];
+    let opt = OptimalParams::default();
+    let rows = hevx::validate::optimality_study(&designs, &cycles, &opt, 1, None).unwrap();
+    assert_eq!(rows.len(), 12);
+    let summary = hevx::validate::summarise_optimal(&rows, opt.soc_tolerance);
+    for s in &summary {
+        println!("{s:?}");
+        assert!(s.pmp_converged > 0, "{s:?}");
+        assert!(s.pmp_gap_max <= 0.005, "{s:?}");
+        assert!(s.dp_above_best_max <= 0.001, "{s:?}");
+        assert_eq!(s.converged_beyond_tolerance, 0, "{s:?}");
+        assert_eq!(s.ecms_sustaining_pmp_not, 0, "{s:?}");
+    }
+}

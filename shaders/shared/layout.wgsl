@@ -104,7 +104,13 @@ struct ProbeGpu {
     lambda0: f32,
     tie_soc: f32,
     tie_band_kg_s: f32,
+    // COSTATE_SOC_DEPENDENT (pmp) or COSTATE_CONSTANT (ecms).
+    costate: u32,
 }
+
+// ProbeGpu.costate values; mirror COSTATE_SOC_DEPENDENT and COSTATE_CONSTANT in src/layout.rs.
+const COSTATE_SOC_DEPENDENT: u32 = 0u;
+const COSTATE_CONSTANT: u32 = 1u;
 
 // Mirrors `ProbeStateGpu` in src/layout.rs.
 struct ProbeStateGpu {

@@ -59,6 +59,9 @@ pub struct ControllerReport {
     pub candidate_evaluations: u64,
     /// Number of prediction windows (`pmp-window`).
     pub windows: Option<u32>,
+    /// Which co-state the applied `pmp` result came from: `pmp` (SOC-dependent co-state) or
+    /// `ecms` (constant co-state), the better charge-sustaining of the two shootings.
+    pub costate_model: Option<&'static str>,
 }
 
 /// A causal energy-management strategy.

@@ -12,6 +12,10 @@
 //! `ecms` uses the same candidates with λ held constant and U_o, R_i frozen at SOC(0) in the
 //! Hamiltonian (the SOC itself still evolves with the full battery model).
 //!
+//! `pmp` shoots both co-states and applies the better charge-sustaining result
+//! ([`pmp_shoot_both`], which says why: the SOC window is a state constraint, at whose bounds the
+//! SOC-dependent co-state of one λ(0) is not the optimal one); the report names the winner.
+//!
 //! The SOC window [soc_min, soc_max] is kept as a hard state constraint (a control that would
 //! carry SOC out of it is not admitted); the seed's penalties γ1, γ2 still enter the co-state
 //! should SOC ever lie outside. Without the hard limit the penalised co-state runs away in a
@@ -354,6 +358,9 @@ pub fn unmet_time(table: &CycleCandidates, range: std::ops::Range<usize>) -> (f6
 pub struct Pmp {
     pub opt: OptimalParams,
     pub model: BatteryModel,
+    /// The co-state model the applied result marches with: `model` for `ecms`; for `pmp`,
+    /// whichever of the two shootings won ([`pmp_shoot_both`]).
+    applied: BatteryModel,
     table: Option<Arc<CycleCandidates>>,
     lambda: f64,
     soc_target: f64,
@@ -367,6 +374,7 @@ impl Pmp {
         Pmp {
             opt,
             model,
+            applied: model,
             table: None,
             lambda: 0.0,
             soc_target: 0.0,
@@ -405,6 +413,91 @@ pub fn shot_report(
         dp_soc_grid: None,
         candidate_evaluations: shot.evaluations,
         windows: None,
+        costate_model: None,
+    }
+}
+
+/// Is shot `a` a better `pmp` result than shot `b`, both aimed at `soc_target`? A
+/// charge-sustaining (converged) shot beats one that is not; of two converged shots, the one
+/// of less fuel once each final SOC's offset from the target is valued at the co-state `value_kg`
+/// (J = m_f + λ·(SOC(t_f) − SOC(0)), λ < 0 kg: SOC left over is fuel saved, within the
+/// tolerance both may end anywhere); of two that are not, the one ending nearer the target.
+/// Ties keep `b`.
+pub fn better_shot(a: &Shot, b: &Shot, soc_target: f64, value_kg: f64) -> bool {
+    if a.converged != b.converged {
+        return a.converged;
+    }
+    if a.converged {
+        let j = |s: &Shot| s.fuel_kg + value_kg * (s.soc_final - soc_target);
+        j(a) < j(b)
+    } else {
+        (a.soc_final - soc_target).abs() < (b.soc_final - soc_target).abs()
+    }
+}
+
+/// The `pmp` result over a range of steps: the SOC-dependent co-state (λ' = −∂H/∂SOC) and the
+/// constant co-state of `ecms` both shot, the better by [`better_shot`] kept (valued at the
+/// `ecms` λ0, the marginal fuel of a unit of SOC on this cycle). The state constraint is why
+/// both: where SOC runs into its window, the optimal co-state is no longer the unconstrained
+/// λ' (it jumps at the bound, or the arc is constrained), and the SOC-dependent march, started
+/// from one λ(0), then reaches SOC(t_f) = SOC(0) along a path that throws regeneration away
+/// at the ceiling; the constant co-state, which approximates the co-state's jumps at the bounds
+/// as none at all, keeps SOC off the bound there. Where SOC stays inside the window the
+/// SOC-dependent co-state is the exact condition and wins by the little U_o(SOC), R_i(SOC)
+/// is worth. Returns the model that won and its shot; the shots' iterations and evaluations
+/// are summed (both were spent).
+#[allow(clippy::too_many_arguments)]
+pub fn pmp_shoot_both(
+    v: &Vehicle,
+    opt: &OptimalParams,
+    table: &CycleCandidates,
+    range: std::ops::Range<usize>,
+    soc0: f64,
+    soc_target: f64,
+) -> (BatteryModel, Shot) {
+    let var = pmp_shoot(
+        v,
+        opt,
+        BatteryModel::Variable,
+        table,
+        range.clone(),
+        soc0,
+        soc_target,
+    );
+    let con = pmp_shoot(
+        v,
+        opt,
+        BatteryModel::Constant,
+        table,
+        range,
+        soc0,
+        soc_target,
+    );
+    pick_shot(var, con, soc_target)
+}
+
+/// Of the SOC-dependent shot `var` and the constant-co-state shot `con`, the better (see
+/// [`pmp_shoot_both`]), with both shootings' work summed into it.
+pub fn pick_shot(var: Shot, con: Shot, soc_target: f64) -> (BatteryModel, Shot) {
+    let (iterations, evaluations) = (
+        var.iterations + con.iterations,
+        var.evaluations + con.evaluations,
+    );
+    let (model, mut shot) = if better_shot(&con, &var, soc_target, con.lambda0) {
+        (BatteryModel::Constant, con)
+    } else {
+        (BatteryModel::Variable, var)
+    };
+    shot.iterations = iterations;
+    shot.evaluations = evaluations;
+    (model, shot)
+}
+
+/// The name a co-state model is reported by: that of the controller that uses it alone.
+pub fn costate_model_name(m: BatteryModel) -> &'static str {
+    match m {
+        BatteryModel::Variable => "pmp",
+        BatteryModel::Constant => "ecms",
     }
 }
 
@@ -474,16 +567,26 @@ impl Controller for Pmp {
         ));
         let n = table.steps.len();
         self.soc_target = v.battery.soc_initial;
-        let shot = pmp_shoot(
-            v,
-            &self.opt,
-            self.model,
-            &table,
-            0..n,
-            self.soc_target,
-            self.soc_target,
-        );
+        let (applied, shot) = match self.model {
+            BatteryModel::Variable => {
+                pmp_shoot_both(v, &self.opt, &table, 0..n, self.soc_target, self.soc_target)
+            }
+            BatteryModel::Constant => (
+                BatteryModel::Constant,
+                pmp_shoot(
+                    v,
+                    &self.opt,
+                    BatteryModel::Constant,
+                    &table,
+                    0..n,
+                    self.soc_target,
+                    self.soc_target,
+                ),
+            ),
+        };
+        self.applied = applied;
         self.report = shot_report(&shot, &table, 0..n, cycle);
+        self.report.costate_model = Some(costate_model_name(applied));
         self.lambda = shot.lambda0;
         self.tie = shot.tie;
         self.table = Some(table);
@@ -496,7 +599,7 @@ impl Controller for Pmp {
         pmp_step_choice(
             v,
             &self.opt,
-            self.model,
+            self.applied,
             st,
             soc,
             &mut self.lambda,

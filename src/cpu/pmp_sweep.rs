@@ -115,6 +115,28 @@ struct PmpLeast {
     any: PmpLeast2,
 }
 
+/// The battery of a step: U and R at the SOC (what the window sees), and as the Hamiltonian
+/// sees them (the same, or the initial SOC's for a constant co-state, `frozen`).
+#[derive(Debug, Clone, Copy)]
+struct PmpBattery {
+    u: f32,
+    r: f32,
+    uh: f32,
+    rh: f32,
+    frozen: bool,
+}
+
+/// dSOC/dt of power `p` as H sees it and as the SOC moves, or None beyond either's voltage
+/// limit.
+fn pmp_rates(b: &PmpBattery, q: f32, p: f32) -> Option<(f32, f32)> {
+    let h = pmp_soc_rate(b.uh, b.rh, q, p);
+    if !b.frozen {
+        return h.map(|h| (h, h));
+    }
+    let w = pmp_soc_rate(b.u, b.r, q, p);
+    h.zip(w)
+}
+
 /// Pass 1 over entry `s` (fuel, power) = `e`.
 #[allow(clippy::too_many_arguments)]
 fn pmp_least_fold(
@@ -122,17 +144,16 @@ fn pmp_least_fold(
     d: &DesignGpu,
     e: [f32; 2],
     s: usize,
-    u: f32,
-    r: f32,
+    b: &PmpBattery,
     soc: f32,
     lambda: f32,
     dt: f32,
 ) -> PmpLeast {
     let mut o = a;
-    if let Some(rate) = pmp_soc_rate(u, r, d.bat_capacity_c, e[1]) {
+    if let Some((rate, rate_w)) = pmp_rates(b, d.bat_capacity_c, e[1]) {
         let h = e[0] + lambda * rate;
         o.any = pmp_least2(o.any, h, s);
-        if !pmp_leaves_window(d, soc, rate, dt) {
+        if !pmp_leaves_window(d, soc, rate_w, dt) {
             o.win = pmp_least2(o.win, h, s);
         }
     }
@@ -186,14 +207,13 @@ fn pmp_tie_fold(
     d: &DesignGpu,
     e: [f32; 2],
     s: usize,
-    u: f32,
-    r: f32,
+    b: &PmpBattery,
     w: &PmpWindow,
 ) -> PmpTie {
-    let Some(rate) = pmp_soc_rate(u, r, d.bat_capacity_c, e[1]) else {
+    let Some((rate, rate_w)) = pmp_rates(b, d.bat_capacity_c, e[1]) else {
         return t;
     };
-    let ok = !(w.use_window && pmp_leaves_window(d, w.soc, rate, w.dt));
+    let ok = !(w.use_window && pmp_leaves_window(d, w.soc, rate_w, w.dt));
     if ok
         && e[0] + w.lambda * rate <= w.band
         && (!t.found || (w.up && rate > t.rate) || (!w.up && rate < t.rate))
@@ -220,31 +240,31 @@ pub const PMP_STRICT_TIE_BAND: f32 = 1e-8;
 pub const PMP_HULL_BAND: f32 = 1e-8;
 
 /// Whether a step the staircase serves may search its hull alone (the kernel's comment says
-/// why): SOC in [0, 1], the window admits the staircase's most-power end `hi`, and the tie
-/// band is within [`PMP_HULL_BAND`] (the f32 floor of the band on λ·dSOC/dt(lo) ≤ H ≤ H(hi)).
+/// why): the SOC H sees (`soc_h`) in [0, 1], the window admits the staircase's most-power end
+/// `hi` at the SOC `soc`, and the tie band is within [`PMP_HULL_BAND`] (the f32 floor of the
+/// band on λ·dSOC/dt(lo) ≤ H ≤ H(hi)).
 #[allow(clippy::too_many_arguments)]
 fn pmp_hull_use(
     d: &DesignGpu,
     soc: f32,
+    soc_h: f32,
     lambda: f32,
-    u: f32,
-    r: f32,
+    b: &PmpBattery,
     dt: f32,
     lo_power: f32,
     hi: [f32; 2],
     probe: &ProbeGpu,
 ) -> bool {
-    if !(0.0..=1.0).contains(&soc) || probe.tie_band_kg_s > PMP_HULL_BAND {
+    if !(0.0..=1.0).contains(&soc_h) || probe.tie_band_kg_s > PMP_HULL_BAND {
         return false;
     }
     let q = d.bat_capacity_c;
-    let (Some(s_lo), Some(s_hi)) = (
-        pmp_soc_rate(u, r, q, lo_power),
-        pmp_soc_rate(u, r, q, hi[1]),
-    ) else {
+    let (Some((s_lo, _)), Some((s_hi, s_hi_w))) =
+        (pmp_rates(b, q, lo_power), pmp_rates(b, q, hi[1]))
+    else {
         return false;
     };
-    if pmp_leaves_window(d, soc, s_hi, dt) {
+    if pmp_leaves_window(d, soc, s_hi_w, dt) {
         return false;
     }
     let h_hi = hi[0] + lambda * s_hi;
@@ -335,6 +355,7 @@ pub fn pmp_sweep_probe(
     counts: &mut SearchCounts,
 ) -> ProbeStateGpu {
     let d = &designs[probe.design as usize];
+    let frozen = probe.costate == crate::layout::COSTATE_CONSTANT;
     let n_steps = params.n_steps as usize;
     let n_slots = params.n_slots as usize;
     let per_step = n_slots + params.front_capacity as usize;
@@ -361,6 +382,14 @@ pub fn pmp_sweep_probe(
         let (lo_power, hi) = (mi[4], [mi[5], mi[6]]);
         let u = battery_ocv(d, soc);
         let r = battery_resistance(d, soc);
+        let soc_h = if frozen { d.bat_soc_initial } else { soc };
+        let b = PmpBattery {
+            u,
+            r,
+            uh: battery_ocv(d, soc_h),
+            rh: battery_resistance(d, soc_h),
+            frozen,
+        };
         // Every admissible candidate, the front's staircase, the staircase and the candidates
         // within the band (which lie `gap` entries on, at the end of its room), or the
         // staircase's hull (right after it).
@@ -381,7 +410,8 @@ pub fn pmp_sweep_probe(
                 if use_front == 2 {
                     n = n_strict + n_near;
                     gap = params.front_capacity as usize - n;
-                } else if n_hull > 0 && pmp_hull_use(d, soc, lambda, u, r, dt, lo_power, hi, probe)
+                } else if n_hull > 0
+                    && pmp_hull_use(d, soc, soc_h, lambda, &b, dt, lo_power, hi, probe)
                 {
                     kind = 3;
                     at += n_strict;
@@ -420,7 +450,7 @@ pub fn pmp_sweep_probe(
                 any: none,
             };
             for s in (l..n).step_by(nl) {
-                a = pmp_least_fold(a, d, entry(s), s, u, r, soc, lambda, dt);
+                a = pmp_least_fold(a, d, entry(s), s, &b, soc, lambda, dt);
             }
             win.push(a.win);
             any.push(a.any);
@@ -463,7 +493,7 @@ pub fn pmp_sweep_probe(
             for l in 0..nl {
                 let mut tl = t;
                 for s in (l..n).step_by(nl) {
-                    tl = pmp_tie_fold(tl, d, entry(s), s, u, r, &w);
+                    tl = pmp_tie_fold(tl, d, entry(s), s, &b, &w);
                 }
                 tied.push(tl);
             }
@@ -472,7 +502,9 @@ pub fn pmp_sweep_probe(
         let c = entry(best);
         fuel += c[0] * dt;
         energy += c[1] * dt;
-        lambda += dt * pmp_costate_rate(params, d, soc, lambda, c[1]);
+        if !frozen {
+            lambda += dt * pmp_costate_rate(params, d, soc, lambda, c[1]);
+        }
         let i = battery_current(d, soc, c[1]).0;
         soc += dt * (-i / d.bat_capacity_c);
         k += 1;
@@ -722,6 +754,7 @@ mod tests {
                     lambda0: lambda0 as f32,
                     tie_soc: 0.7,
                     tie_band_kg_s: 1e-9,
+                    costate: crate::layout::COSTATE_SOC_DEPENDENT,
                 };
                 let g = pmp_sweep(&params, 8, &designs, &table, &info, &[probe])[0];
                 // Marching the front chooses what marching every candidate chooses.
@@ -774,6 +807,40 @@ mod tests {
                     "strings {strings} λ {lambda0}: {} vs {}",
                     g.soc,
                     m.soc_final
+                );
+                // The constant co-state (ecms): the twin keeps λ and marches like the
+                // reference's `BatteryModel::Constant`, front or every candidate.
+                let e = pmp_march(
+                    &v,
+                    &opt,
+                    BatteryModel::Constant,
+                    &reference,
+                    0..steps.len(),
+                    0.7,
+                    lambda0,
+                    0.7,
+                    tie,
+                );
+                let constant = ProbeGpu {
+                    costate: crate::layout::COSTATE_CONSTANT,
+                    ..probe
+                };
+                let ge = pmp_sweep(&params, 8, &designs, &table, &info, &[constant])[0];
+                let ge_all = pmp_sweep(&params, 8, &designs, &table, &all, &[constant])[0];
+                assert_eq!(ge.lambda, lambda0 as f32, "λ held");
+                assert_ne!(
+                    ge, g,
+                    "strings {strings} λ {lambda0}: the co-state changes the march"
+                );
+                assert!(
+                    (ge.fuel_kg / ge_all.fuel_kg - 1.0).abs() < 1e-6
+                        && (ge.soc - ge_all.soc).abs() < 1e-6,
+                    "strings {strings} λ {lambda0}: constant, front {ge:?} vs every candidate {ge_all:?}"
+                );
+                assert!(
+                    (f64::from(ge.fuel_kg) / e.fuel_kg - 1.0).abs() < 2e-3
+                        && (f64::from(ge.soc) - e.soc_final).abs() < 2e-3,
+                    "strings {strings} λ {lambda0}: constant, twin {ge:?} vs reference {e:?}"
                 );
             }
         }
