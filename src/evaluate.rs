@@ -94,10 +94,23 @@ pub fn evaluate_designs(
                     if reason.is_none() {
                         reason = off;
                     }
+                    // DP ends within its terminal band |SOC(t_f) − SOC(0)| ≤ tolerance, the
+                    // same criterion as the shooting controllers' (a small pack's I²R losses
+                    // put ΔE/E_fuel beyond 1 % with SOC back where it started).
                     let sustaining = match converged {
                         Some(ok) => ok,
+                        None if controller == "dp" => {
+                            (s.soc_final - s.soc_initial).abs() <= opt.soc_tolerance * (1.0 + 1e-9)
+                        }
                         None => s.charge_sustaining,
                     };
+                    if reason.is_none() && !sustaining && controller == "dp" {
+                        reason = Some(format!(
+                            "not charge-sustaining: SOC(t_f) − SOC(0) = {:+.5} beyond the tolerance {}",
+                            s.soc_final - s.soc_initial,
+                            opt.soc_tolerance
+                        ));
+                    }
                     if reason.is_none() && !sustaining {
                         reason = Some(format!(
                             "not charge-sustaining: ΔE/E_fuel = {:+.4} (limit ±{})",
