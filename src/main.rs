@@ -223,8 +223,8 @@ struct OptimalArgs {
     /// Charge-sustaining tolerance on |SOC(t_f) − SOC(0)|.
     #[arg(long, default_value_t = 0.001)]
     soc_tolerance: f64,
-    /// SOC grid step of dp.
-    #[arg(long, default_value_t = 0.001)]
+    /// SOC grid step of dp (0.00025: within 0.1 % of its 4x refinement on random sizings).
+    #[arg(long, default_value_t = 0.00025)]
     dp_soc_step: f64,
     /// Prediction-window length of pmp-window, s.
     #[arg(long, default_value_t = 300.0)]

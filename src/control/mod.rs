@@ -53,7 +53,7 @@ pub struct ControllerReport {
     pub converged: Option<bool>,
     /// Why the design could not be made charge-sustaining or could not follow the cycle.
     pub infeasible_reason: Option<String>,
-    /// The SOC grid of `dp`, e.g. "0.500:0.001:0.800 (301 points)".
+    /// The SOC grid of `dp`, e.g. "0.500:0.00025:0.800 (1201 points)".
     pub dp_soc_grid: Option<String>,
     /// Hamiltonian-candidate evaluations spent (planning and the final pass).
     pub candidate_evaluations: u64,
@@ -131,7 +131,10 @@ pub struct OptimalParams {
     /// Hamiltonian band within which candidates count as tied, kg/s; ties go to the candidate
     /// that moves SOC toward its target (the singular, sliding arcs of seed §5.1.2). Default 1e-9.
     pub tie_kg_s: f64,
-    /// SOC grid step of `dp`, –. Default 0.001.
+    /// SOC grid step of `dp`, –. Default 0.00025: at 0.001 DP's linearly interpolated
+    /// cost-to-go was up to 0.40 % above its 4× refinement on random sizings (packs whose SOC
+    /// moves little a step against the grid: small ISAs, many strings), at 0.00025 within
+    /// 0.1 % (`docs/validation-optimal.md`); four times the work of 0.001.
     pub dp_soc_step: f64,
     /// Prediction-window length of `pmp-window`, s. Default 300 (seed §5.1.4).
     pub window_s: f64,
@@ -150,7 +153,7 @@ impl Default for OptimalParams {
             gamma_high_kg_s: 0.01,
             gamma_low_kg_s: 0.01,
             tie_kg_s: 1e-9,
-            dp_soc_step: 0.001,
+            dp_soc_step: 0.00025,
             window_s: 300.0,
             window_step_s: 300.0,
         }

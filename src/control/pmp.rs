@@ -419,25 +419,23 @@ pub fn shot_report(
 
 /// Is shot `a` a better `pmp` result than shot `b`, both aimed at `soc_target`? A
 /// charge-sustaining (converged) shot beats one that is not; of two converged shots, the one
-/// of less fuel once each final SOC's offset from the target is valued at the co-state `value_kg`
-/// (J = m_f + λ·(SOC(t_f) − SOC(0)), λ < 0 kg: SOC left over is fuel saved, within the
-/// tolerance both may end anywhere); of two that are not, the one ending nearer the target.
-/// Ties keep `b`.
-pub fn better_shot(a: &Shot, b: &Shot, soc_target: f64, value_kg: f64) -> bool {
+/// of less fuel (both end within the tolerance of the target, which is what charge-sustaining
+/// means, so the fuel is what a design is judged by); of two that are not, the one ending
+/// nearer the target. Ties keep `b`.
+pub fn better_shot(a: &Shot, b: &Shot, soc_target: f64) -> bool {
     if a.converged != b.converged {
         return a.converged;
     }
     if a.converged {
-        let j = |s: &Shot| s.fuel_kg + value_kg * (s.soc_final - soc_target);
-        j(a) < j(b)
+        a.fuel_kg < b.fuel_kg
     } else {
         (a.soc_final - soc_target).abs() < (b.soc_final - soc_target).abs()
     }
 }
 
 /// The `pmp` result over a range of steps: the SOC-dependent co-state (λ' = −∂H/∂SOC) and the
-/// constant co-state of `ecms` both shot, the better by [`better_shot`] kept (valued at the
-/// `ecms` λ0, the marginal fuel of a unit of SOC on this cycle). The state constraint is why
+/// constant co-state of `ecms` both shot, the better by [`better_shot`] kept. The state
+/// constraint is why
 /// both: where SOC runs into its window, the optimal co-state is no longer the unconstrained
 /// λ' (it jumps at the bound, or the arc is constrained), and the SOC-dependent march, started
 /// from one λ(0), then reaches SOC(t_f) = SOC(0) along a path that throws regeneration away
@@ -483,7 +481,7 @@ pub fn pick_shot(var: Shot, con: Shot, soc_target: f64) -> (BatteryModel, Shot) 
         var.iterations + con.iterations,
         var.evaluations + con.evaluations,
     );
-    let (model, mut shot) = if better_shot(&con, &var, soc_target, con.lambda0) {
+    let (model, mut shot) = if better_shot(&con, &var, soc_target) {
         (BatteryModel::Constant, con)
     } else {
         (BatteryModel::Variable, var)
