@@ -348,7 +348,7 @@ fn pmp_at_the_soc_ceiling_is_within_half_a_percent_of_dp() {
 /// worse than a converged `ecms`; no design `ecms` makes charge-sustaining is reported not
 /// converged by `pmp`; DP at its default step loses to the better of `pmp` and `ecms` by at
 /// most 0.15 % (0.13 % measured on 6 designs of this seed: short of the 0.1 % a converged
-/// yardstick would give, `docs/validation-optimal.md`).
+/// yardstick would give, `docs/validation.md` §3).
 #[test]
 fn pmp_is_within_half_a_percent_of_dp_and_ecms_on_random_sizings() {
     use hevx::evaluate::{random_designs, DesignRanges};

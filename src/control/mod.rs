@@ -134,7 +134,7 @@ pub struct OptimalParams {
     /// SOC grid step of `dp`, –. Default 0.00025: at 0.001 DP's linearly interpolated
     /// cost-to-go was up to 0.40 % above its 4× refinement on random sizings (packs whose SOC
     /// moves little a step against the grid: small ISAs, many strings), at 0.00025 within
-    /// 0.1 % (`docs/validation-optimal.md`); four times the work of 0.001.
+    /// 0.1 % (`docs/validation.md` §3); four times the work of 0.001.
     pub dp_soc_step: f64,
     /// Prediction-window length of `pmp-window`, s. Default 300 (seed §5.1.4).
     pub window_s: f64,

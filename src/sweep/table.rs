@@ -113,6 +113,16 @@ pub fn chunk_table(
             ),
         ));
         cols.push((format!("{name}_unmet_demand_s"), f(&|r| r.unmet_demand_s)));
+        // Which shooting `pmp` kept: the SOC-dependent co-state ("pmp") or the constant one
+        // ("ecms"); null for controllers without a choice.
+        cols.push((
+            format!("{name}_costate_model"),
+            ColumnData::OptStr(
+                (0..designs.len())
+                    .map(|i| rec(i, c).costate_model.clone())
+                    .collect(),
+            ),
+        ));
         cols.push((
             format!("{name}_fuel_soc_corrected_kg"),
             ColumnData::OptF64(
