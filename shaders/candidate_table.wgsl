@@ -46,8 +46,7 @@
 @group(0) @binding(1) var<storage, read> designs: array<DesignGpu>;
 @group(0) @binding(2) var<storage, read> steps: array<StepGpu>;
 // The candidate table and the march info, written straight into the texel tables pmp_sweep
-// reads (write-only storage textures; see texel_coords): with storage buffers, copying them
-// into the texel tables took 14 % of the tables' time on llvmpipe.
+// reads (write-only storage textures; see texel_coords), so that no copy into them is needed.
 @group(0) @binding(3) var table: texture_storage_2d<rg32float, write>;
 @group(0) @binding(4) var<storage, read_write> step_info: array<vec4<f32>>;
 @group(0) @binding(5) var march_info: texture_storage_2d<rgba32float, write>;
@@ -62,8 +61,8 @@ fn candidate_table_write(e: u32, v: vec2<f32>) {
 // 16. The merge scans every one of them, and the no-fuel head, for each candidate, run or not:
 // with a constant bound the run index is the same in every invocation and llvmpipe loads the
 // heads as vectors, where a bound that differs between invocations has it gather them lane by
-// lane (tables 20 % faster). With engine off a run of its own (two a ratio, 32 scanned) the
-// tables took 7 % longer. Mirrors MAX_RUNS in src/cpu/candidate_table.rs.
+// lane. Engine off opens no run, so that the scan stays at one run a ratio. Mirrors MAX_RUNS in
+// src/cpu/candidate_table.rs.
 const MAX_RUNS: u32 = 16u;
 // Most loop iterations of building a front (candidates × (4 + MAX_RUNS)): llvmpipe up to
 // Mesa 22.3 ends an invocation's loops after 65 535 iterations in all (the same bound
@@ -73,11 +72,10 @@ const MAX_MERGE_LOOPS: u32 = 40000u;
 // Most packed candidates of a step kept in the invocation's memory, `cand`, for the merge to
 // read back (the 544 slots of the default grid and a little more); with more no front is
 // built. llvmpipe gathers a private array's entries across its SIMD vector faster than it
-// loads a storage buffer's, lane by lane: tables 12 % faster than with the merge reading the
-// table, and 23 % faster than reading a storage-buffer copy once the table became a
-// write-only texture. But its compile time grows as the square of the array: ~7 s for the
-// kernel without it, 11 s with 256 entries, 33 s with 576, 104 s with 1088 (once per machine:
-// Mesa's shader cache keeps it). Mirrors CAND_MAX in src/cpu/candidate_table.rs.
+// loads a storage buffer's, lane by lane (the table itself is write-only here). A larger array
+// builds fronts for larger grids at the cost of compile time, which grows as its square on
+// llvmpipe (once per machine: Mesa's shader cache keeps it). Mirrors CAND_MAX in
+// src/cpu/candidate_table.rs.
 const CAND_MAX: u32 = 576u;
 
 // Most candidates of a step's hull. Mirrors HULL_MAX in src/layout.rs.
@@ -89,9 +87,7 @@ const TAIL_MAX: u32 = 32u;
 
 // What packing the candidates of a step notes for building its front, so that it need not scan
 // them to find them: where each run of rising power starts and its first candidate, and where
-// the candidates of less fuel than FRONT_TIE_BAND_KG_S are (scanning the packed candidates
-// for those instead made the tables ~30 % slower when the merge read them from a storage
-// buffer; not measured since against `cand`).
+// the candidates of less fuel than FRONT_TIE_BAND_KG_S are.
 var<private> run_at: array<u32, MAX_RUNS>;
 var<private> run_first: array<vec2<f32>, MAX_RUNS>;
 var<private> tail_at: array<u32, TAIL_MAX>;
@@ -211,17 +207,16 @@ fn candidate_table_fill(base: u32, d: DesignGpu, dm: Demand, key_off: bool, limi
             let c_alone = vehicle_step_at(d, dm, cr, 1.0, Decision(r, true, alone, true, true), -p_max, p_max);
             // One candidate written a turn: the next engine torque (from the highest down),
             // or the engine-alone torque when its turn comes (before the first torque of more
-            // power, or last), so n_torques + 1 turns. With a second call to write the
-            // engine-alone torque, its masked body ran at every torque on llvmpipe (tables
-            // 9-16 % slower). The twin writes the same candidates in the same order.
+            // power, or last), so n_torques + 1 turns: one write in the loop, since llvmpipe
+            // runs a second call's masked body at every torque. The twin writes the same
+            // candidates in the same order.
             var jj = 0u;
             var c = candidate_table_torque(d, dm, cr, tmax, last, 0u);
             for (var turn = 0u; turn <= params.n_torques; turn++) {
                 let more = jj < params.n_torques;
                 let j = params.n_torques - 1u - min(jj, params.n_torques - 1u);
                 // The next torque's outcome ahead of this turn's write, so that the two
-                // overlap (the model's chain of divisions and roots stalls the core otherwise;
-                // tables ~2 % faster).
+                // overlap (the model's chain of divisions and roots stalls the core otherwise).
                 let c_next = candidate_table_torque(d, dm, cr, tmax, last, jj + 1u);
                 let alone_now = pending && (!more || (c.feasible && c.torque_unmet <= t.limit && c.power_battery > c_alone.power_battery));
                 var slot = at + j;
@@ -284,7 +279,7 @@ struct Front {
 // Pushes staircase candidate `g` (fuel, power) onto the hull, first dropping the candidates
 // that lie more than HULL_KEEP_KG_S above the chord from the one below them to it. The top two
 // of the stack are also kept in the front (`top`, `below`), so that only a drop reads the
-// stack (indexed differently in each invocation, a load lane by lane; tables ~3 % faster).
+// stack (indexed differently in each invocation, a load lane by lane).
 fn candidate_hull_push(fr: Front, g: vec2<f32>) -> Front {
     var o = fr;
     let x = 1.0 - 4.0 * o.kappa * g.y;
@@ -326,8 +321,7 @@ fn candidate_hull_push(fr: Front, g: vec2<f32>) -> Front {
 // least fuel of all candidates of less power, where `want`. It writes `room` whether or not the
 // candidate is put (at FRONT_CAPACITY, a spare entry, where it is not), with no branch around
 // the write, and its callers call it at every turn: llvmpipe runs a store under a branch that
-// differs between invocations lane by lane, each lane behind a branch of its own (tables ~2 %
-// faster without).
+// differs between invocations lane by lane, each lane behind a branch of its own.
 fn candidate_front_put(fr: Front, g: vec2<f32>, f_min: f32, want: bool) -> Front {
     var o = fr;
     let near = g.x >= f_min;
@@ -493,7 +487,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         front = candidate_front(base, t.count, t, candidate_hull_kappa(d));
         // The hull again in the hull area, where the march reads it: the rows' hulls side by
         // side rather than a region (~6 KB) apart, so that a probe's step-by-step reads hit
-        // the cache (its texel loads stalled on memory for a quarter of the march before).
+        // the cache.
         if params.hull_base > 0u && front.n.z <= HULL_SLOT {
             for (var i = 0u; i < front.n.z; i++) {
                 candidate_table_write(params.hull_base + row * HULL_SLOT + i, hull[i].yz);

@@ -35,8 +35,7 @@ struct SocRate {
     ok: bool,
 }
 
-// (−I/Q with I = 2P/(U + √(U² − 4RP)), in one division: two took 4 % longer to march on
-// llvmpipe, examples/kernel_ab march.)
+// (−I/Q with I = 2P/(U + √(U² − 4RP)), in one division rather than two.)
 fn pmp_soc_rate(u: f32, r: f32, q: f32, p: f32) -> SocRate {
     let disc = u * u - 4.0 * r * p;
     if disc < 0.0 {
@@ -233,10 +232,8 @@ fn pmp_hull_use(d: DesignGpu, soc: f32, soc_h: f32, lambda: f32, b: PmpBattery, 
 
 // The least two H over a subgroup's lanes, each holding the least two of its entries (lane
 // l: entries l, l + lanes, …): the least H, the least index it is found at (as one scan in
-// order finds it), and the second least of all. Three reductions: llvmpipe runs each as a
-// loop over the lanes, and five (the lane of the least found by a reduction of its own, the
-// seconds and the others' leasts folded apart) took 4 % longer to march
-// (examples/kernel_ab march).
+// order finds it), and the second least of all. Three reductions, since llvmpipe runs each as
+// a loop over the lanes: the second least is folded from the lanes' leasts and seconds in one.
 fn pmp_least2_reduce(l: PmpLeast2) -> PmpLeast2 {
     let h = subgroupMin(l.h);
     let arg = subgroupMin(select(0xffffffffu, l.arg, l.h == h));

@@ -55,10 +55,8 @@ const SWEEP_WORKGROUP: u32 = 8;
 const MAX_BATCH: usize = 4096;
 
 /// Bytes of candidate tables the device pool holds on a software adapter: 16 designs on UDDS
-/// on the default grid (~9 MB each). On lavapipe, pools of 32, 61 and 122 designs made
-/// `hevx bench` (256 designs, UDDS) 5-10 % slower — fewer rounds, but tables slower to write
-/// into the larger texture — and 15 designs (what the storage-binding limit gave when the table
-/// was a storage buffer) ran as 16.
+/// on the default grid (~9 MB each). A larger pool takes fewer rounds at the cost of tables
+/// slower to write into the larger texture.
 const SOFTWARE_POOL_TABLE_BYTES: u64 = 144 << 20;
 
 fn gpu_err(e: GpuError) -> HevxError {
@@ -84,8 +82,8 @@ pub struct GpuSweep {
 /// candidate tables and the march info (texel tables the table kernel writes and the march
 /// reads) and the step info read back. Kept from one cycle to the next — a sweep evaluates chunk after chunk,
 /// each cycle in turn — and made anew only when a cycle needs more room: allocating them
-/// afresh cost ~0.25 s a cycle on lavapipe, mostly the first touch of two 128 MiB
-/// allocations' pages, against ~2 s for a chunk of 64 designs on UDDS. Whatever an earlier
+/// afresh, mostly the first touch of their pages, is a sizeable share of a chunk's time on a
+/// software adapter. Whatever an earlier
 /// cycle left in them is never read: a design's table, step info and march info are written
 /// for its pool slot before anything reads them, and the march reads a step's entries only up
 /// to the counts its step info gives.

@@ -482,8 +482,8 @@ pub const HULL_KEEP_KG_S: f32 = 2e-8;
 pub const HULL_MAX: u32 = 64;
 
 /// Entries a row takes in the candidate table's hull area (see
-/// [`SweepParamsGpu::hull_base`]): hulls of up to this many candidates are copied there (all
-/// but ~0.2 % of them on UDDS, US06 and HWFET); longer ones are read in their step's region.
+/// [`SweepParamsGpu::hull_base`]): hulls of up to this many candidates, nearly all of them, are
+/// copied there; longer ones are read in their step's region.
 /// Mirrors `HULL_SLOT` in `shaders/shared/layout.wgsl`.
 pub const HULL_SLOT: u32 = 32;
 

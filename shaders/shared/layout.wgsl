@@ -157,10 +157,9 @@ fn texel_coords(e: u32) -> vec2<u32> {
 }
 
 // Texel `e` of an rg32float texel table, bound as a read-only storage texture: llvmpipe loads
-// a storage texture's texels of differing addresses across its SIMD vector several times
-// faster than a storage buffer's (lane by lane, through memory), and faster than a sampled
-// texture's, whose textureLoad in a compute shader gathers the mip level's layout lane by lane
-// too (pmp_sweep's marches took a third longer through one).
+// a storage texture's texels of differing addresses across its SIMD vector faster than a
+// storage buffer's (lane by lane, through memory), and faster than a sampled texture's, whose
+// textureLoad in a compute shader gathers the mip level's layout lane by lane too.
 fn texel_at(t: texture_storage_2d<rg32float, read>, e: u32) -> vec2<f32> {
     return textureLoad(t, texel_coords(e)).xy;
 }

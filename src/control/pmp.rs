@@ -297,9 +297,8 @@ pub struct Shot {
 }
 
 /// Overall efficiency (battery energy to fuel energy) of the energy-equivalent guess of λ(0):
-/// 0.33 puts the guess at the median of the charge-sustaining λ(0) of the designs of
-/// `random_designs` on UDDS (λ(0)/guess 0.84–0.93 at 0.3, median 0.906 over 64 designs of
-/// seed 1; `cargo run --release --example shoot_trace`).
+/// 0.33 puts the guess near the median of the charge-sustaining λ(0) of the designs of
+/// `random_designs` on UDDS (`cargo run --release --example shoot_trace`).
 pub const GUESS_EFFICIENCY: f64 = 0.33;
 
 /// Energy-equivalent first guess of λ(0), kg: the fuel that would store one unit of SOC at

@@ -102,33 +102,25 @@ pub struct Shooter {
 /// Widest band of ε-minimisers the tie phase tries, kg/s.
 pub const MAX_TIE_BAND_KG_S: f64 = 1e-6;
 /// Band the tie phase starts at (or the probes' own band, if wider), kg/s; the bands below it,
-/// from the probes' own up, come last, once the wider ones have failed. They seldom share out
-/// a jump of f: tried first (as before), bands 1e-9 and 1e-8 made no design of 448 meet the
-/// tolerance that 1e-7 or 1e-6 would not have (`examples/shoot_trace`: 96 on UDDS with seeds
-/// 1–3, 96 on HWFET with seed 4, 64 on US06 with seed 5) while taking 9.5–19 % of all probes;
-/// but on the mild-hybrid study 2 designs of 4200 meet it only in them. Last, they cost 1.5–14 %
-/// fewer probes than first on those sets, and the same designs converge. Within 1e-7 kg/s of
-/// the least H, ties move fuel by at most 0.14 g on UDDS.
+/// from the probes' own up, come last, once the wider ones have failed: they seldom share out a
+/// jump of f that the wider ones cannot, but now and then a design meets the tolerance only in
+/// them. Within 1e-7 kg/s of the least H, ties move fuel by at most 0.14 g on UDDS.
 pub const TIE_FIRST_BAND_KG_S: f64 = 1e-7;
 /// Tie-SOC bisections per band: the tie SOC to 2⁻¹² of its half range (1.2e-4), finer than
-/// the charge-sustaining tolerance; on the bench workload a band that helps at all meets the
-/// tolerance within 10.
+/// the charge-sustaining tolerance; a band that helps at all typically meets the tolerance
+/// within 10.
 const TIE_STEPS_PER_BAND: u32 = 12;
 /// Jump of f across the bracket, in SOC, past which a tie band's bisections that keep finding f
 /// near one of the bracket's ends ([`TIE_STALL_F`], [`TIE_STALL_STEPS`] in a row) give the band
-/// up for the next. On 1408 random designs (`examples/march_stats`: 256 on UDDS with
-/// seeds 1–4, 128 on HWFET with seeds 5 and 6, 128 on US06 with seed 7), no design whose f
-/// jumped by more than 0.013 met the tolerance in the tie phase, and each of the 26 that jumped
-/// by more than 0.10 (one side's SOC run into the window's ceiling: packs of one or two strings)
-/// ran through every band, 27–48 probes, finding f only near the two ends; on the analytic
-/// sliding arc (`tests/optimal.rs`) f jumps by 0.28 and the first band's bisections find values
-/// between at once. With this, 3–9 % fewer probes on UDDS (256 designs, seeds 1–4), the
-/// same designs converging there, on HWFET, US06 and NYCC (128, seeds 6, 8, 9) and in the
-/// mild-hybrid study (4200 designs; ending the whole tie phase at the first such band instead
-/// lost 3 of them there).
+/// up for the next. Jumps that large mostly come of one side's SOC running into the window's
+/// ceiling (packs of one or two strings), where the bisections find f only near the two ends;
+/// on the analytic sliding arc (`tests/optimal.rs`) f jumps by 0.28 and the first band's
+/// bisections find values between at once, so the band is kept. Only the band is given up,
+/// not the whole tie phase: a later band may still share the jump out. A lower threshold leaves
+/// hopeless bands sooner at the risk of leaving one that would have met the tolerance.
 pub const TIE_WIDE_JUMP: f64 = 0.05;
 /// How near f at one of the bracket's ends a bisection's f counts as found again (ten times the
-/// default tolerance; on the designs above, f near the ends stayed within 0.004 of them).
+/// default tolerance; f found near the ends typically lies within 0.004 of them).
 const TIE_STALL_F: f64 = 0.01;
 /// Bisections in a row finding f near the bracket's ends after which a band is given up.
 pub const TIE_STALL_STEPS: u32 = 3;
@@ -138,15 +130,12 @@ const BISECT_EVERY: u32 = 8;
 /// eight f32 ulps of λ0, about the finest a GPU probe (λ0 in f32) resolves.
 const JUMP_WIDTH: f64 = 1e-6;
 /// dSOC(t_f)/d ln|λ0| near the root, typical of the designs of `random_designs` on UDDS
-/// (0.66–0.76 measured, `examples/shoot_trace`): sizes the bracket's first step.
+/// (0.66–0.76, `examples/shoot_trace`): sizes the bracket's first step.
 pub const SLOPE: f64 = 0.7;
 /// The same for roots below the guess (SOC(t_f) short of the target at the guess, typically
 /// the larger engines): 2.6–3.1 from the guess to the root on UDDS (`examples/march_stats`
-/// with DESIGNS=1). Sized by [`SLOPE`], the first step there overshot the root several times
-/// over and ran SOC into the window's ceiling, where the steps search every candidate: with
-/// this, 4.5–7 % fewer probes and 16–40 % fewer search rounds on UDDS and HWFET (256 designs
-/// of seeds 1–3, 128 of seed 5), the same designs converging (US06, 128 of seed 7: the same
-/// probes).
+/// with DESIGNS=1). Sized by [`SLOPE`], the first step there would overshoot the root several
+/// times over and run SOC into the window's ceiling, where the steps search every candidate.
 pub const SLOPE_DOWN: f64 = 3.0;
 
 /// f of the plain probe at λ*, at the tie SOC the target: of f at the bracket's two ends
@@ -676,8 +665,7 @@ mod tests {
     /// f = SLOPE · ln(λ0/λ0*) (SLOPE_DOWN for a root below the guess), flat beyond +0.1 and
     /// −0.2 where SOC runs into its window (the shape of a real design's): a root within 15 %
     /// above the guess, or 6 % below it (f at the guess within the window), is bracketed by the
-    /// first step and met within 5 simulations. (With the first step half the guess, as before
-    /// the slope sized it, λ0* = −1.05 took 6.)
+    /// first step and met within 5 simulations.
     #[test]
     fn a_root_near_the_guess_is_met_within_five_probes() {
         for root in [-0.85, -0.88, -0.9, -0.95, -1.02, -1.04, -1.06] {
@@ -736,9 +724,9 @@ mod tests {
     /// A jump of f across the bracket wider than TIE_WIDE_JUMP (+0.10 / −0.02, SOC running into
     /// its ceiling on one side) that no tie SOC shares out: in each band whose extreme crosses
     /// the target, the bisections keep finding f at the ends, and after TIE_STALL_STEPS of them
-    /// the band is given up (12 probes a band before). A jump as wide that the ties do share out
-    /// (as on the analytic sliding arc) is still met, and so is a narrower one where they do
-    /// only in a later band.
+    /// the band is given up, rather than after all 12 bisections. A jump as wide that the ties
+    /// do share out (as on the analytic sliding arc) is still met, and so is a narrower one
+    /// where they do only in a later band.
     #[test]
     fn a_wide_jump_ties_cannot_share_gives_each_band_up_early() {
         let steppy = |p: &Probe| {

@@ -56,8 +56,8 @@ fn pmp_costate_rate(params: &SweepParamsGpu, d: &DesignGpu, soc: f32, lambda: f3
 /// Loop iterations llvmpipe counts for one step over `n` entries in the kernel on `lanes`
 /// lanes: the step's own, and each pass's rounds plus one — a SIMD vector takes a loop's back
 /// edge once more, when its last lane leaves, and runs a loop it skips (pass 2 without
-/// `ties`) once, masked. (Counting 1 + rounds a pass let a march of every candidate at each
-/// step run past llvmpipe's limit, silently cutting a search short.)
+/// `ties`) once, masked. (An undercount would let a march of every candidate at each step run
+/// past llvmpipe's limit, silently cutting a search short.)
 pub fn pmp_step_loops(n: u32, ties: bool, lanes: u32) -> u32 {
     let rounds = n.div_ceil(lanes.max(1));
     if ties {
