@@ -1,5 +1,6 @@
 //! Linearisation of the dynamic model and its eigenvalues: the driveline resonances of seed
 //! App. B.2 (Table B.2: 2.45–7.46 Hz with the converter locked, 3.90–8.51 Hz open).
+//! `docs/model.md` §10.2 (the linearisation and its resonances).
 //!
 //! The Jacobian ∂f/∂x of [`derivatives`] is taken by central differences at a steady operating
 //! point (road load at constant speed, mode frozen, inputs held, the production delay left out),
