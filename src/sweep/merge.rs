@@ -27,14 +27,22 @@ pub struct MergeReport {
 
 /// Reads a part (or any Parquet file) with its key-value metadata.
 pub fn read_part(path: &Path) -> Result<(DataFrame, BTreeMap<String, String>)> {
+    let f = std::fs::File::open(path).map_err(|e| HevxError::io(path, e))?;
+    read_parquet(f, path)
+}
+
+/// [`read_part`] from a reader (`path` names it in errors).
+pub fn read_parquet<R: polars::io::mmap::MmapBytesReader>(
+    source: R,
+    path: &Path,
+) -> Result<(DataFrame, BTreeMap<String, String>)> {
     let bad = |e: PolarsError| {
         HevxError::Invalid(format!(
             "{}: not a readable Parquet file: {e}",
             path.display()
         ))
     };
-    let f = std::fs::File::open(path).map_err(|e| HevxError::io(path, e))?;
-    let mut reader = ParquetReader::new(f);
+    let mut reader = ParquetReader::new(source);
     let meta: BTreeMap<String, String> = reader
         .get_metadata()
         .map_err(bad)?
@@ -154,10 +162,13 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
             };
             let path = dir.join(&rec.file);
             listed.insert(std::fs::canonicalize(&path).unwrap_or(path.clone()));
-            if let Err(why) = verify_part(dir, rec, shard) {
-                missing.push(format!("{}: {} {why}", what(), path.display()));
-                continue;
-            }
+            let (df, meta) = match verify_part(dir, rec, shard) {
+                Ok(read) => read,
+                Err(why) => {
+                    missing.push(format!("{}: {} {why}", what(), path.display()));
+                    continue;
+                }
+            };
             if rec.first_position != want.start || rec.designs < want.len() {
                 missing.push(format!(
                     "{}: {} holds {} of its {} designs (an earlier --limit)",
@@ -168,7 +179,6 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
                 ));
                 continue;
             }
-            let (df, meta) = read_part(&path)?;
             if meta.get("fingerprint") != Some(&first.fingerprint) {
                 return Err(HevxError::Invalid(format!(
                     "{}: its fingerprint ({}) is not its shard's ({}); refusing to merge",

@@ -204,8 +204,12 @@ fn lock_shard(out: &Path, shard: Shard) -> Result<ShardLock> {
 }
 
 /// Checks that the part `rec` in `out` is the one the manifest recorded and holds the designs
-/// it should; the reason when not.
-pub fn verify_part(out: &Path, rec: &PartRecord, shard: Shard) -> std::result::Result<(), String> {
+/// it should, and returns it as read (its table and key-value metadata); the reason when not.
+pub fn verify_part(
+    out: &Path,
+    rec: &PartRecord,
+    shard: Shard,
+) -> std::result::Result<(polars::prelude::DataFrame, BTreeMap<String, String>), String> {
     let path = out.join(&rec.file);
     let bytes = std::fs::read(&path).map_err(|e| format!("cannot be read ({e})"))?;
     if hash_hex(&bytes) != rec.blake3 {
@@ -216,7 +220,8 @@ pub fn verify_part(out: &Path, rec: &PartRecord, shard: Shard) -> std::result::R
             rec.blake3
         ));
     }
-    let (df, _) = super::merge::read_part(&path).map_err(|e| e.to_string())?;
+    let (df, meta) = super::merge::read_parquet(std::io::Cursor::new(bytes), &path)
+        .map_err(|e| e.to_string())?;
     let ids = df
         .column("design_id")
         .and_then(|c| c.u32().cloned())
@@ -234,7 +239,7 @@ pub fn verify_part(out: &Path, rec: &PartRecord, shard: Shard) -> std::result::R
             shard.label()
         ));
     }
-    Ok(())
+    Ok((df, meta))
 }
 
 /// Runs (or resumes) one shard of `sweep`, writing each chunk of designs as a Parquet part.
@@ -341,11 +346,11 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
         if let Some(rec) = manifest.parts.get(&chunk) {
             let covers = rec.first_position == positions.start && rec.designs >= positions.len();
             match verify_part(&o.out, rec, shard) {
-                Ok(()) if covers => {
+                Ok(_) if covers => {
                     skipped += 1;
                     continue;
                 }
-                Ok(()) => eprintln!(
+                Ok(_) => eprintln!(
                     "{}: holds {} of chunk {chunk}'s {} designs (an earlier --limit); computing \
                      the chunk",
                     part_path.display(),
