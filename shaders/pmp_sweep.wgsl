@@ -271,12 +271,18 @@ fn pmp_step_loops(n: u32, ties: bool, lanes: u32) -> u32 {
     return 3u + rounds;
 }
 
+// Invocations a workgroup: set at pipeline creation to the adapter's widest subgroup
+// (`march_workgroup` in src/backend.rs), so a workgroup is one subgroup.
+override MARCH_WORKGROUP: u32 = 8u;
+
 // One subgroup per probe: its lanes search a step's entries side by side (lane l takes
 // entries l, l + lanes, …) and agree on the candidate, so they march in step. Which
 // workgroup and subgroup: probe (workgroup · subgroups a workgroup + subgroup). The lanes
 // are the subgroup's invocations of this workgroup, counted: a subgroup may be wider than
-// the workgroup (32 on most GPUs against 8 here), and then holds only its 8.
-@compute @workgroup_size(8)
+// the workgroup, and then holds only the workgroup's; and a workgroup may hold several
+// subgroups, where the compiler makes them narrower than the adapter's widest.
+
+@compute @workgroup_size(MARCH_WORKGROUP)
 fn main(
     @builtin(workgroup_id) wg: vec3<u32>,
     @builtin(num_subgroups) n_sub: u32,

@@ -12,8 +12,10 @@ use std::sync::Once;
 
 use bytemuck::Zeroable;
 
-use crate::control::pmp::{costate_model_name, pick_shot, pmp_lambda_guess, BatteryModel, March};
-use crate::control::shooting::Shooter;
+use crate::control::pmp::{
+    costate_model_name, dp_should_settle, pick_shot, pmp_lambda_guess, BatteryModel, March,
+};
+use crate::control::shooting::{Probe, Shooter};
 use crate::control::OptimalParams;
 use crate::cpu::pmp_sweep::pmp_step_loops;
 use crate::cycle::Cycle;
@@ -32,6 +34,7 @@ use crate::layout::{
 use crate::model::Vehicle;
 use crate::sim::UNMET_TOL_NM;
 use crate::units::{L_PER_GAL, M_PER_MI};
+use rayon::prelude::*;
 
 /// The `--backend` choice.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -47,9 +50,15 @@ pub enum Backend {
 
 /// Workgroup size of `candidate_table` (its `@workgroup_size`).
 const WORKGROUP: u32 = 64;
-/// Workgroup size of `pmp_sweep` (its `@workgroup_size`): each of its subgroups marches one
-/// probe; on lavapipe (8 lanes) and most GPUs (32 or more) a workgroup is one subgroup.
-const SWEEP_WORKGROUP: u32 = 8;
+/// The workgroup size of `pmp_sweep` on an adapter, set at pipeline creation (the kernel's
+/// pipeline-overridable `MARCH_WORKGROUP`): one subgroup a workgroup, marching one probe with
+/// every lane busy ([`crate::gpu::device::subgroup_workgroup`]).
+pub fn march_workgroup(ctx: &GpuContext) -> u32 {
+    crate::gpu::device::subgroup_workgroup(
+        [ctx.info.subgroup_min_size, ctx.info.subgroup_max_size],
+        ctx.limits.max_compute_invocations_per_workgroup,
+    )
+}
 
 /// Most designs in the device pool, whatever the binding limit allows (keeps memory bounded).
 const MAX_BATCH: usize = 4096;
@@ -76,6 +85,8 @@ pub struct GpuSweep {
     /// Whether the adapter ends a shader's loops early (llvmpipe up to Mesa 22.3; asked once,
     /// [`crate::gpu::loop_limit`]): the march's loop budget is then [`march_loop_budget`].
     loops_end_early: bool,
+    /// Invocations of a `pmp_sweep` workgroup ([`march_workgroup`]).
+    march_workgroup: u32,
 }
 
 /// The buffers and textures of the device pool ([`GpuSweep::evaluate`]): the designs, the
@@ -209,12 +220,24 @@ pub const TABLE_BINDINGS: &[Binding] = &[
 
 impl GpuSweep {
     pub fn new(ctx: GpuContext) -> Result<GpuSweep> {
-        GpuSweep::with_march_source(ctx, &kernel_source("pmp_sweep"))
+        let wg = march_workgroup(&ctx);
+        GpuSweep::with_march_workgroup(ctx, wg)
+    }
+
+    /// The pipelines with `pmp_sweep`'s workgroup of `workgroup` invocations instead of the
+    /// adapter's widest subgroup: for testing a workgroup narrower or wider than a subgroup.
+    pub fn with_march_workgroup(ctx: GpuContext, workgroup: u32) -> Result<GpuSweep> {
+        GpuSweep::with_march(ctx, &kernel_source("pmp_sweep"), workgroup)
     }
 
     /// The pipelines with `pmp_sweep` built from `source` (the assembled WGSL) instead: for
-    /// testing variants of the march kernel, such as a workgroup narrower than the subgroup.
+    /// comparing variants of the march kernel.
     pub fn with_march_source(ctx: GpuContext, source: &str) -> Result<GpuSweep> {
+        let wg = march_workgroup(&ctx);
+        GpuSweep::with_march(ctx, source, wg)
+    }
+
+    fn with_march(ctx: GpuContext, source: &str, workgroup: u32) -> Result<GpuSweep> {
         use Binding::*;
         if !ctx.device.features().contains(wgpu::Features::SUBGROUP) {
             return Err(HevxError::Invalid(format!(
@@ -230,7 +253,7 @@ impl GpuSweep {
             TABLE_BINDINGS,
         )
         .map_err(gpu_err)?;
-        let sweep_kernel = ComputeKernel::new(
+        let sweep_kernel = ComputeKernel::with_constants(
             &ctx,
             "pmp_sweep",
             source,
@@ -243,10 +266,12 @@ impl GpuSweep {
                 Storage,
                 StorageTexture(wgpu::TextureFormat::Rgba32Float),
             ],
+            &[("MARCH_WORKGROUP", f64::from(workgroup))],
         )
         .map_err(gpu_err)?;
         let loops_end_early = crate::gpu::loop_limit::loops_end_early(&ctx).map_err(gpu_err)?;
         Ok(GpuSweep {
+            march_workgroup: workgroup,
             ctx,
             table_kernel,
             sweep_kernel,
@@ -268,10 +293,15 @@ impl GpuSweep {
     /// llvmpipe), enough for a long cycle in one dispatch.
     pub fn loop_budget(&self) -> u32 {
         if self.loops_end_early {
-            march_loop_budget(SWEEP_WORKGROUP.div_ceil(self.lanes().0))
+            march_loop_budget(self.march_workgroup.div_ceil(self.lanes().0))
         } else {
             1 << 22
         }
+    }
+
+    /// Invocations of a `pmp_sweep` workgroup ([`march_workgroup`]).
+    pub fn march_workgroup(&self) -> u32 {
+        self.march_workgroup
     }
 
     /// Whether the adapter ends a shader's loops early ([`crate::gpu::loop_limit`]).
@@ -294,7 +324,7 @@ impl GpuSweep {
         let i = &self.ctx.info;
         let lo = i.subgroup_min_size.max(1);
         let hi = i.subgroup_max_size.max(lo);
-        (lo.min(SWEEP_WORKGROUP), hi.min(SWEEP_WORKGROUP))
+        (lo.min(self.march_workgroup), hi.min(self.march_workgroup))
     }
 
     /// Where the time of the evaluations so far went.
@@ -433,9 +463,10 @@ impl GpuSweep {
         let table_wg = workgroups_for(ctx, table_steps as u32, WORKGROUP).map_err(gpu_err)?;
         let distance_m: f64 = steps.iter().map(|s| s.v_mean_mps * s.dt_s).sum();
 
-        let lanes = speculation_lanes(ctx);
+        let lanes = speculation_lanes(ctx, self.march_workgroup);
         let mut slots: Vec<Option<PoolSlot>> = (0..pool).map(|_| None).collect();
         let mut out: Vec<Option<EvalRecord>> = vec![None; designs.len()];
+        let mut to_settle = Vec::new();
         let mut next = 0usize;
         let mut stats = SweepStats {
             pool,
@@ -449,7 +480,11 @@ impl GpuSweep {
                 let done = slot.as_mut().is_some_and(PoolSlot::advance);
                 if done {
                     let s = slot.take().expect("checked");
-                    out[s.design] = Some(s.record(c, &steps, distance_m));
+                    let (record, settle) = s.record(c, &steps, distance_m);
+                    if settle {
+                        to_settle.push(s.design);
+                    }
+                    out[s.design] = Some(record);
                 }
             }
             // 2. Free slots take the next designs; their tables are computed in place.
@@ -520,7 +555,7 @@ impl GpuSweep {
                 if let Some(s) = slot {
                     for (m, sh) in s.shooters.iter_mut() {
                         if let Some(p) = sh.next_probe() {
-                            probes.push(probe_gpu(k, p.lambda0, p.tie.soc, p.tie.band_kg_s, *m));
+                            probes.push(probe_gpu(k, &p, *m));
                             owners.push(k);
                             frontier.push_back((k, *m, sh.clone()));
                         }
@@ -537,7 +572,7 @@ impl GpuSweep {
                     let Some((next, p)) = sh.speculate(above) else {
                         continue;
                     };
-                    let g = probe_gpu(k, p.lambda0, p.tie.soc, p.tie.band_kg_s, m);
+                    let g = probe_gpu(k, &p, m);
                     let s = slots[k].as_ref().expect("owner");
                     let queued = probes
                         .iter()
@@ -616,6 +651,28 @@ impl GpuSweep {
             total.pool_allocations += stats.pool_allocations;
         }
         *kept = Some(res);
+        // The designs DP should settle go to the CPU reference, which shoots them again and
+        // settles them the same way (their records are the reference's).
+        let settled: Vec<Result<EvalRecord>> = to_settle
+            .par_iter()
+            .map(|&i| {
+                let mut r = evaluate_designs(
+                    std::slice::from_ref(&designs[i]),
+                    std::slice::from_ref(c),
+                    "pmp",
+                    opt,
+                )?
+                .pop()
+                .expect("one record");
+                r.design_id = i;
+                Ok(r)
+            })
+            .collect();
+        for r in settled {
+            let r = r?;
+            let i = r.design_id;
+            out[i] = Some(r);
+        }
         Ok(out
             .into_iter()
             .map(|r| r.expect("every design evaluated"))
@@ -736,17 +793,19 @@ impl GpuSweep {
     ) -> Result<(Vec<ProbeStateGpu>, usize)> {
         let ctx = &self.ctx;
         let n_steps = front.len();
-        let (min_lanes, max_lanes) = self.lanes();
+        let (min_lanes, _) = self.lanes();
         if pmp_step_loops(n_slots, true, min_lanes) > self.loop_budget() {
             return Err(HevxError::Invalid(format!(
                 "{n_slots} candidate slots a step exceed what one GPU probe may loop over in a dispatch (ratios × torques too large)"
             )));
         }
-        // A workgroup marches as many probes as it has subgroups: one at least (`max_lanes` is
-        // at most the workgroup).
-        let per_group = SWEEP_WORKGROUP.div_ceil(max_lanes);
-        let wg =
-            workgroups_for(ctx, (probes.len() as u32).div_ceil(per_group), 1).map_err(gpu_err)?;
+        // A workgroup marches as many probes as it has subgroups (the kernel reads that from
+        // `num_subgroups`), but how many that is, the shader compiler decides shader by shader
+        // (llvmpipe at 128-bit vectors reports 4-lane subgroups, yet may run this kernel's
+        // workgroup as one subgroup of 8, and a tiny kernel as two of 4): so a workgroup is
+        // dispatched for every probe, which covers them however the workgroup is split, and
+        // the subgroups left without a probe return at once.
+        let wg = workgroups_for(ctx, probes.len() as u32, 1).map_err(gpu_err)?;
         let probes_buf = storage_buffer(ctx, "probes", probes);
         let states_buf = storage_buffer(ctx, "probe states", start);
         let p = SweepParamsGpu {
@@ -768,7 +827,7 @@ impl GpuSweep {
         // search every candidate; elsewhere the budget covers those too.
         let mut dispatches = march_segments(front, self.loop_budget(), min_lanes).len()
             + usize::from(self.loops_end_early);
-        let mut behind_at = 0u32;
+        let mut behind_at: Option<u32> = None;
         let mut dispatched = 0;
         loop {
             dispatched += dispatches;
@@ -784,12 +843,14 @@ impl GpuSweep {
                 .min();
             match behind {
                 None => return Ok((states, dispatched)),
-                Some(k) if k <= behind_at && behind_at > 0 => {
+                Some(k) if behind_at.is_some_and(|b| k <= b) => {
                     return Err(HevxError::Invalid(format!(
-                        "GPU: a probe of pmp_sweep made no progress past step {k}"
+                        "GPU: a probe of pmp_sweep made no progress past step {k} (adapter {}, workgroups of {} invocations)",
+                        ctx.label(),
+                        self.march_workgroup
                     )))
                 }
-                Some(k) => behind_at = k,
+                Some(k) => behind_at = Some(k),
             }
             dispatches = 2;
         }
@@ -857,7 +918,7 @@ impl PoolSlot {
         let evals = self.evals_per_march;
         for (m, sh) in self.shooters.iter_mut() {
             while let Some(p) = sh.next_probe() {
-                let g = probe_gpu(0, p.lambda0, p.tie.soc, p.tie.band_kg_s, *m);
+                let g = probe_gpu(0, &p, *m);
                 let Some(r) = marched_state(&self.marched, &g) else {
                     over = false;
                     break;
@@ -868,8 +929,14 @@ impl PoolSlot {
         over
     }
 
-    /// The record of a design whose shootings are over: the better of the two.
-    fn record(&self, c: &Cycle, steps: &[crate::cycle::Step], distance_m: f64) -> EvalRecord {
+    /// The record of a design whose shootings are over: the better of the two; and whether DP
+    /// should settle the design instead (`dp_should_settle`; the CPU reference does that).
+    fn record(
+        &self,
+        c: &Cycle,
+        steps: &[crate::cycle::Step],
+        distance_m: f64,
+    ) -> (EvalRecord, bool) {
         let shot_of = |i: usize| {
             self.shooters[i]
                 .1
@@ -877,9 +944,19 @@ impl PoolSlot {
                 .expect("shooting finished")
                 .clone()
         };
-        let (model, shot) = pick_shot(shot_of(0), shot_of(1), self.vehicle.battery.soc_initial);
+        let (var, con) = (shot_of(0), shot_of(1));
+        let soc0 = self.vehicle.battery.soc_initial;
+        let settle = dp_should_settle(&var, &con, &self.vehicle, soc0, self.tol);
+        let (model, shot) = pick_shot(var, con, soc0);
         let shot = &shot;
-        let chosen = probe_gpu(0, shot.lambda0, shot.tie.soc, shot.tie.band_kg_s, model);
+        let chosen = probe_gpu(
+            0,
+            &Probe {
+                lambda0: shot.lambda0,
+                tie: shot.tie,
+            },
+            model,
+        );
         let r = self.lookup(&chosen).expect("the chosen probe was marched");
         let v = &self.vehicle;
         let info = &self.info;
@@ -903,13 +980,9 @@ impl PoolSlot {
             let first = info
                 .iter()
                 .position(|x| f64::from(x[0]) > UNMET_TOL_NM)
-                .map(|k| c.time_s[k + 1])
-                .unwrap_or(0.0);
-            let follow = format!("cannot follow the cycle: {unmet_s:.0} s of demand beyond the engine and ISA (first at t = {first:.0} s)");
-            reason = Some(match reason {
-                Some(x) => format!("{follow}; {x}"),
-                None => follow,
-            });
+                .map(|k| c.time_s[k + 1]);
+            let follow = crate::sim::cannot_follow_reason(unmet_s, first);
+            reason = Some(crate::sim::reason_before(follow, reason));
         }
         if reason.is_none() && r.stuck_step >= 0 {
             reason = Some(format!(
@@ -917,7 +990,7 @@ impl PoolSlot {
                 r.stuck_step
             ));
         }
-        EvalRecord {
+        let record = EvalRecord {
             design_id: self.design,
             design: v.name.clone(),
             cycle: c.name.clone(),
@@ -945,7 +1018,8 @@ impl PoolSlot {
             infeasible_reason: reason,
             candidate_evaluations: shot.evaluations,
             costate_model: Some(costate_model_name(model).to_string()),
-        }
+        };
+        (record, settle && unmet_s == 0.0)
     }
 }
 
@@ -983,21 +1057,23 @@ fn design_table_entries(n_steps: usize, n_slots: u32) -> u64 {
 
 /// Probes a round fills with speculation: on a software adapter a workgroup a core (its
 /// threads; lanes beyond are not free there), on a real GPU a thousand.
-fn speculation_lanes(ctx: &GpuContext) -> usize {
+fn speculation_lanes(ctx: &GpuContext, march_workgroup: u32) -> usize {
     if ctx.info.device_type == wgpu::DeviceType::Cpu {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        cores * SWEEP_WORKGROUP as usize
+        cores * march_workgroup as usize
     } else {
         1024
     }
 }
 
-fn probe_gpu(design: usize, lambda0: f64, tie_soc: f64, band: f64, m: BatteryModel) -> ProbeGpu {
+/// The f32 probe of shooting probe `p` of co-state model `m` for the design in pool slot
+/// `design`.
+fn probe_gpu(design: usize, p: &Probe, m: BatteryModel) -> ProbeGpu {
     ProbeGpu {
         design: design as u32,
-        lambda0: lambda0 as f32,
-        tie_soc: tie_soc as f32,
-        tie_band_kg_s: band as f32,
+        lambda0: p.lambda0 as f32,
+        tie_soc: p.tie.soc as f32,
+        tie_band_kg_s: p.tie.band_kg_s as f32,
         costate: costate_code(m),
     }
 }
@@ -1051,6 +1127,11 @@ impl Evaluator {
             }
         };
         Ok(Evaluator { gpu })
+    }
+
+    /// The GPU sweep, where this evaluator runs on one.
+    pub fn gpu(&self) -> Option<&GpuSweep> {
+        self.gpu.as_ref()
     }
 
     /// The records of every design on every cycle, and the name of what ran them.

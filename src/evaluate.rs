@@ -119,10 +119,7 @@ pub fn evaluate_designs(
                         ));
                     }
                     if reason.is_none() && s.unmet_demand_s > 0.0 {
-                        reason = Some(format!(
-                            "cannot follow the cycle: {:.0} s of unmet demand",
-                            s.unmet_demand_s
-                        ));
+                        reason = Some(crate::sim::cannot_follow_reason(s.unmet_demand_s, None));
                     }
                     if reason.is_none() && s.infeasible_steps > 0 {
                         reason = Some(format!("{} steps broke a hard limit", s.infeasible_steps));

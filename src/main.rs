@@ -683,17 +683,8 @@ fn cmd_bench(
     let choice = hevx::gpu::device::AdapterChoice::from_env(fallback_adapter);
     // Open the device outside the timed region: the benchmark measures evaluation.
     let t_open = std::time::Instant::now();
-    let gpu = match backend {
-        Backend::Cpu => None,
-        _ if controller != "pmp" => None,
-        Backend::Gpu => Some(hevx::backend::GpuSweep::open(&choice)?),
-        Backend::Auto => hevx::backend::GpuSweep::open(&choice)
-            .map_err(|e| eprintln!("note: {e}; evaluating on the CPU instead"))
-            .ok(),
-    };
-    if backend == Backend::Gpu && gpu.is_none() {
-        anyhow::bail!("the GPU backend evaluates the pmp controller only, not `{controller}`");
-    }
+    let evaluator = hevx::backend::Evaluator::open(backend, &choice, controller)?;
+    let gpu = evaluator.gpu();
     let open_s = t_open.elapsed().as_secs_f64();
     // First, untimed, what a sweep does once and not for each design, which would otherwise
     // weigh on a short benchmark: a software adapter compiles each shader at its first
@@ -715,17 +706,8 @@ fn cmd_bench(
     let warmup_s = t_warm.elapsed().as_secs_f64();
     let stats_before = gpu.as_ref().map(|g| g.stats());
     let t0 = std::time::Instant::now();
-    let (records, adapter, used) = match &gpu {
-        Some(g) => (g.evaluate(&designs, &cycles, opt)?, g.adapter(), "gpu"),
-        None => (
-            hevx::evaluate::evaluate_designs(&designs, &cycles, controller, opt)?,
-            format!(
-                "CPU reference, {} rayon threads",
-                rayon::current_num_threads()
-            ),
-            "cpu",
-        ),
-    };
+    let (records, adapter) = evaluator.evaluate(&designs, &cycles, controller, opt)?;
+    let used = if gpu.is_some() { "gpu" } else { "cpu" };
     let wall = t0.elapsed().as_secs_f64();
     let evals: u64 = records.iter().map(|r| r.candidate_evaluations).sum();
     let feasible = (0..n)
@@ -756,6 +738,8 @@ fn cmd_bench(
         "gpu": gpu.as_ref().map(|g| g.stats().since(&stats_before.unwrap_or_default())),
         "gpu_driver": gpu.as_ref().map(|g| hevx::gpu::device::driver_label(&g.ctx.info.driver, &g.ctx.info.driver_info)),
         "gpu_loops_end_early": gpu.as_ref().map(|g| g.loops_end_early()),
+        "gpu_march_workgroup": gpu.as_ref().map(|g| g.march_workgroup()),
+        "gpu_subgroup_lanes": gpu.as_ref().map(|g| [g.ctx.info.subgroup_min_size, g.ctx.info.subgroup_max_size]),
     });
     if json {
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -794,6 +778,12 @@ fn cmd_bench(
                 } else {
                     "a dispatch marches a whole cycle"
                 }
+            );
+            println!(
+                "gpu_march_workgroup          {} invocations (the adapter's subgroups: {}-{} lanes)",
+                g.march_workgroup(),
+                g.ctx.info.subgroup_min_size,
+                g.ctx.info.subgroup_max_size
             );
             println!("gpu_warmup_s                 {warmup_s:.2} ({warmup_designs} designs, untimed: shader compilation and the device pool's allocation)");
             let st = g.stats().since(&stats_before.unwrap_or_default());
@@ -938,7 +928,7 @@ fn cmd_validate_dp(
         },
         adapter.map_or(String::new(), |a| format!(", GPU {a}"))
     );
-    println!("gaps in % of fuel; reference = min(DP, refined DP, converged ecms)");
+    println!("gaps in % of fuel; reference = min(DP, refined DP, converged ecms); dp_refine and dp_above with each result brought to DP's final SOC along the co-state");
     println!(
         "{:<8} {:>5} {:>5} {:>9} {:>9} {:>14} {:>14} {:>14} {:>14} {:>12} {:>9} {:>9}",
         "cycle",

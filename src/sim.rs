@@ -23,6 +23,25 @@ pub fn soc_corrected_fuel_kg(fuel_kg: f64, stored_j: f64, lhv_j_per_kg: f64) -> 
 }
 /// Wheel torque left unmet below which a step still counts as following the cycle, N·m.
 pub const UNMET_TOL_NM: f64 = 0.5;
+
+/// Why a result does not count: `unmet_s` seconds of the cycle's demand beyond the engine and
+/// ISA, the first at `first_t_s` where known. Every controller and backend says it so.
+pub fn cannot_follow_reason(unmet_s: f64, first_t_s: Option<f64>) -> String {
+    match first_t_s {
+        Some(t) => format!(
+            "cannot follow the cycle: {unmet_s:.0} s of demand beyond the engine and ISA (first at t = {t:.0} s)"
+        ),
+        None => format!("cannot follow the cycle: {unmet_s:.0} s of demand beyond the engine and ISA"),
+    }
+}
+
+/// `first` joined before the reason already given, if any ("first; reason").
+pub fn reason_before(first: String, reason: Option<String>) -> String {
+    match reason {
+        Some(r) => format!("{first}; {r}"),
+        None => first,
+    }
+}
 /// Battery energy below which a run that burnt no fuel counts as charge-balanced, J (1 mJ).
 const BALANCED_J: f64 = 1e-3;
 

@@ -156,6 +156,18 @@ pub struct OptimalRow {
     pub dp_feasible: bool,
     /// DP at the refined SOC step (NaN where not run).
     pub dp_refined_fuel_kg: f64,
+    /// Fuel per unit of final SOC at the optimum, kg (−λ at t_f): the constant co-state of a
+    /// converged `ecms`, else `pmp`'s λ(0). Each result may end anywhere within the
+    /// charge-sustaining band, which alone is worth ~0.2 % of fuel, so the comparisons finer
+    /// than that (DP against its refinement and against the shootings) bring each result to
+    /// DP's final SOC along it first: the first-order change of the optimal fuel with the
+    /// final SOC is the co-state (a fixed conversion efficiency, as in
+    /// `crate::sim::soc_corrected_fuel_kg`, misprices it by tenths of a percent for large packs).
+    pub marginal_kg_per_soc: f64,
+    /// `pmp`, `ecms` and refined DP brought to DP's final SOC (NaN where not run).
+    pub pmp_fuel_at_dp_soc_kg: f64,
+    pub ecms_fuel_at_dp_soc_kg: f64,
+    pub dp_refined_fuel_at_dp_soc_kg: f64,
     /// The GPU sweep's `pmp` (NaN where not run).
     pub gpu_pmp_fuel_kg: f64,
     pub gpu_pmp_converged: Option<bool>,
@@ -206,6 +218,15 @@ pub fn optimality_study(
         let (e, d) = (&ecms[i], &dp[i]);
         let des = &designs[p.design_id];
         let g = gpu.map(|g| &g[i]);
+        let lambda = match (e.converged, e.lambda0, p.lambda0) {
+            (Some(true), Some(l), _) => l,
+            (_, _, Some(l)) => l,
+            (_, Some(l), None) => l,
+            _ => f64::NAN,
+        };
+        let marginal = -lambda;
+        let dp_soc = d.soc_final;
+        let at_dp_soc = |r: &EvalRecord| r.fuel_kg + marginal * (dp_soc - r.soc_final);
         rows.push(OptimalRow {
             design_id: p.design_id,
             cycle: p.cycle.clone(),
@@ -223,6 +244,10 @@ pub fn optimality_study(
             dp_delta_soc: d.soc_final - d.soc_initial,
             dp_feasible: d.feasible,
             dp_refined_fuel_kg: dp_fine.as_ref().map_or(f64::NAN, |f| f[i].fuel_kg),
+            marginal_kg_per_soc: marginal,
+            pmp_fuel_at_dp_soc_kg: at_dp_soc(p),
+            ecms_fuel_at_dp_soc_kg: at_dp_soc(e),
+            dp_refined_fuel_at_dp_soc_kg: dp_fine.as_ref().map_or(f64::NAN, |f| at_dp_soc(&f[i])),
             gpu_pmp_fuel_kg: g.map_or(f64::NAN, |g| g.fuel_kg),
             gpu_pmp_converged: g.and_then(|g| g.converged),
             gpu_pmp_costate_model: g.and_then(|g| g.costate_model.clone()),
@@ -260,10 +285,12 @@ pub struct OptimalSummary {
     /// `ecms` (converged) against DP.
     pub ecms_gap_dp_max: f64,
     pub ecms_gap_dp_p99: f64,
-    /// |DP / refined DP − 1|: max and 99th percentile (NaN where not refined).
+    /// |DP / refined DP − 1|, at DP's final SOC: max and 99th percentile (NaN where not
+    /// refined).
     pub dp_refinement_max: f64,
     pub dp_refinement_p99: f64,
-    /// DP above the better converged of `pmp` and `ecms` (positive: DP loses), max.
+    /// DP above the better converged of `pmp` and `ecms` (positive: DP loses), at DP's final
+    /// SOC, max.
     pub dp_above_best_max: f64,
     /// Converged results with |ΔSOC| beyond the tolerance (must be 0).
     pub converged_beyond_tolerance: usize,
@@ -302,17 +329,17 @@ pub fn summarise_optimal(rows: &[OptimalRow], soc_tolerance: f64) -> Vec<Optimal
             let refine: Vec<f64> = ok
                 .iter()
                 .filter(|r| r.dp_refined_fuel_kg.is_finite())
-                .map(|r| (r.dp_fuel_kg / r.dp_refined_fuel_kg - 1.0).abs())
+                .map(|r| (r.dp_fuel_kg / r.dp_refined_fuel_at_dp_soc_kg - 1.0).abs())
                 .collect();
             let dp_above: Vec<f64> = ok
                 .iter()
                 .filter_map(|r| {
                     let mut best = f64::INFINITY;
                     if r.pmp_converged {
-                        best = best.min(r.pmp_fuel_kg);
+                        best = best.min(r.pmp_fuel_at_dp_soc_kg);
                     }
                     if r.ecms_converged {
-                        best = best.min(r.ecms_fuel_kg);
+                        best = best.min(r.ecms_fuel_at_dp_soc_kg);
                     }
                     best.is_finite().then(|| r.dp_fuel_kg / best - 1.0)
                 })
@@ -375,12 +402,12 @@ pub fn write_optimal_rows(path: &Path, rows: &[OptimalRow]) -> Result<()> {
         let mut w = std::io::BufWriter::new(f);
         writeln!(
             w,
-            "design_id,cycle,displacement_l,isa_peak_power_kw,battery_strings,final_drive_ratio,pmp_fuel_kg,pmp_delta_soc,pmp_converged,pmp_costate_model,ecms_fuel_kg,ecms_converged,dp_fuel_kg,dp_delta_soc,dp_feasible,dp_refined_fuel_kg,gpu_pmp_fuel_kg,gpu_pmp_converged,gpu_pmp_costate_model,pmp_gap_rel"
+            "design_id,cycle,displacement_l,isa_peak_power_kw,battery_strings,final_drive_ratio,pmp_fuel_kg,pmp_delta_soc,pmp_converged,pmp_costate_model,ecms_fuel_kg,ecms_converged,dp_fuel_kg,dp_delta_soc,dp_feasible,dp_refined_fuel_kg,gpu_pmp_fuel_kg,gpu_pmp_converged,gpu_pmp_costate_model,pmp_gap_rel,marginal_kg_per_soc,pmp_fuel_at_dp_soc_kg,ecms_fuel_at_dp_soc_kg,dp_refined_fuel_at_dp_soc_kg"
         )?;
         for r in rows {
             writeln!(
                 w,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 r.design_id,
                 r.cycle,
                 r.displacement_l,
@@ -400,7 +427,11 @@ pub fn write_optimal_rows(path: &Path, rows: &[OptimalRow]) -> Result<()> {
                 r.gpu_pmp_fuel_kg,
                 r.gpu_pmp_converged.map_or(String::new(), |b| b.to_string()),
                 r.gpu_pmp_costate_model.as_deref().unwrap_or(""),
-                r.pmp_fuel_kg / r.reference_kg() - 1.0
+                r.pmp_fuel_kg / r.reference_kg() - 1.0,
+                r.marginal_kg_per_soc,
+                r.pmp_fuel_at_dp_soc_kg,
+                r.ecms_fuel_at_dp_soc_kg,
+                r.dp_refined_fuel_at_dp_soc_kg
             )?;
         }
         w.flush()

@@ -341,20 +341,21 @@ fn pmp_sweep_kernel_matches_its_twin() {
     march_matches_the_twin(&g);
 }
 
-/// The same with the march kernel's workgroup narrower than a subgroup (4 invocations; 8 lanes
-/// on lavapipe, 32 on most GPUs against the kernel's 8): the lanes are the subgroup's
-/// invocations of the workgroup, not the subgroup's width (counting the width skipped
-/// entries, which this test caught).
+/// The same with the march kernel's workgroup narrower than the adapter's subgroup (half of
+/// it) and wider (twice: several subgroups a workgroup, or one wider subgroup): the lanes are
+/// the subgroup's invocations of the workgroup, not the subgroup's width (counting the width
+/// skipped entries, which this test caught), and every probe is marched however the compiler
+/// splits a workgroup into subgroups.
 #[test]
-fn pmp_sweep_kernel_matches_its_twin_in_a_workgroup_narrower_than_a_subgroup() {
+fn pmp_sweep_kernel_matches_its_twin_in_workgroups_narrower_and_wider_than_a_subgroup() {
     let Some(ctx) = hevx::gpu::test_context() else {
         return;
     };
-    let source = kernel_source("pmp_sweep");
-    let narrow = source.replace("@workgroup_size(8)", "@workgroup_size(4)");
-    assert_ne!(narrow, source, "the kernel's workgroup size is 8");
-    let g = GpuSweep::with_march_source(ctx, &narrow).expect("pipelines build");
-    march_matches_the_twin(&g);
+    let widest = hevx::backend::march_workgroup(&ctx);
+    for wg in [(widest / 2).max(1), widest * 2] {
+        let g = GpuSweep::with_march_workgroup(ctx.clone(), wg).expect("pipelines build");
+        march_matches_the_twin(&g);
+    }
 }
 
 fn march_matches_the_twin(g: &GpuSweep) {

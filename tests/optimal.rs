@@ -347,8 +347,8 @@ fn pmp_at_the_soc_ceiling_is_within_half_a_percent_of_dp() {
 /// reported as converged is within 0.5 % of min(DP, ECMS), within the SOC tolerance and no
 /// worse than a converged `ecms`; no design `ecms` makes charge-sustaining is reported not
 /// converged by `pmp`; DP at its default step loses to the better of `pmp` and `ecms` by at
-/// most 0.15 % (0.13 % measured on 6 designs of this seed: short of the 0.1 % a converged
-/// yardstick would give, `docs/validation.md` §3).
+/// most 0.1 %, each result brought to DP's final SOC along the co-state (`docs/validation.md`
+/// §3).
 #[test]
 fn pmp_is_within_half_a_percent_of_dp_and_ecms_on_random_sizings() {
     use hevx::evaluate::{random_designs, DesignRanges};
@@ -370,8 +370,51 @@ fn pmp_is_within_half_a_percent_of_dp_and_ecms_on_random_sizings() {
         println!("{s:?}");
         assert!(s.pmp_converged > 0, "{s:?}");
         assert!(s.pmp_gap_max <= 0.005, "{s:?}");
-        assert!(s.dp_above_best_max <= 0.0015, "{s:?}");
+        assert!(s.dp_above_best_max <= 0.001, "{s:?}");
         assert_eq!(s.converged_beyond_tolerance, 0, "{s:?}");
         assert_eq!(s.ecms_sustaining_pmp_not, 0, "{s:?}");
+    }
+}
+
+/// A one-string pack with a 54 kW ISA (2.07 L, final drive 4.06; seed 24's eighth random
+/// sizing): one step's engine-on/off choice moves SOC by ~0.004, twice the width of the SOC
+/// band, so no single co-state meets the band near the optimum. On UDDS the constant co-state's
+/// SOC(t_f) jumps from −0.0013 to +0.0026 at one λ0 and the SOC-dependent co-state meets the
+/// band 1.7 % above DP by riding the ceiling; on HWFET both shootings end 0.0011 above SOC(0).
+/// `pmp` sees its shootings disagree (UDDS) or both just miss (HWFET) and has DP settle the
+/// design: converged, within the band, within 0.5 % of DP run on its own, and reported as
+/// settled by DP.
+#[test]
+fn a_pack_whose_steps_outweigh_the_soc_band_is_settled_by_dp() {
+    use hevx::evaluate::{random_designs, DesignRanges};
+    let d = random_designs(8, 24, &DesignRanges::default()).remove(7);
+    assert_eq!(d.battery.strings, 1);
+    assert!((d.isa.peak_power_kw - 53.63).abs() < 0.01);
+    let opt = OptimalParams::default();
+    for name in ["udds", "hwfet"] {
+        let c = cycle::built_in(name).unwrap();
+        let dp = run(&d, &c, "dp", &opt);
+        let pmp = run(&d, &c, "pmp", &opt);
+        let ecms = run(&d, &c, "ecms", &opt);
+        println!(
+            "{name}: dp {:.5} kg ({:+.5}), pmp {:.5} kg ({:+.5}, {:?}), ecms {:.5} kg ({:+.5}, {:?})",
+            dp.fuel_kg,
+            dp.soc_final - dp.soc_initial,
+            pmp.fuel_kg,
+            pmp.soc_final - pmp.soc_initial,
+            pmp.control.costate_model,
+            ecms.fuel_kg,
+            ecms.soc_final - ecms.soc_initial,
+            ecms.control.converged
+        );
+        assert_eq!(ecms.control.converged, Some(false), "{name}");
+        assert_eq!(pmp.control.converged, Some(true), "{name}");
+        assert_eq!(pmp.control.infeasible_reason, None, "{name}");
+        assert_eq!(pmp.control.costate_model, Some("dp"), "{name}");
+        assert!(
+            (pmp.soc_final - pmp.soc_initial).abs() <= opt.soc_tolerance,
+            "{name}"
+        );
+        assert!((pmp.fuel_kg / dp.fuel_kg - 1.0).abs() <= 0.005, "{name}");
     }
 }

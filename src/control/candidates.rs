@@ -179,3 +179,17 @@ pub fn cycle_candidates(v: &Vehicle, cycle: &Cycle, ratios: u32, torques: u32) -
 pub fn candidate_current(v: &Vehicle, c: &Candidate, soc: f64) -> f64 {
     battery_current(&v.battery, soc, c.power_battery)
 }
+
+/// Time the design cannot follow the cycle, s, and the first such step.
+pub fn unmet_time(table: &CycleCandidates, range: std::ops::Range<usize>) -> (f64, Option<usize>) {
+    let mut t = 0.0;
+    let mut first = None;
+    for k in range {
+        let s = &table.steps[k];
+        if s.unmet_nm > crate::sim::UNMET_TOL_NM {
+            t += s.dt_s;
+            first.get_or_insert(k);
+        }
+    }
+    (t, first)
+}

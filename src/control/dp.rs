@@ -12,8 +12,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::candidates::{cycle_candidates, CycleCandidates, StepCandidates};
-use super::pmp::unmet_time;
+use super::candidates::{cycle_candidates, unmet_time, CycleCandidates, StepCandidates};
 use super::{Choice, Controller, ControllerReport, OptimalParams};
 use crate::cycle::Cycle;
 use crate::model::battery::battery_current;
@@ -162,6 +161,77 @@ impl Dp {
             report: ControllerReport::default(),
         }
     }
+
+    /// The backward pass over a candidate table already built for `cycle` (the one `pmp`
+    /// shot on, when it asks DP to settle a design).
+    pub fn reset_with(&mut self, v: &Vehicle, cycle: &Cycle, table: Arc<CycleCandidates>) {
+        let b = &v.battery;
+        let grid = SocGrid::new(b.soc_min, b.soc_max, self.opt.dp_soc_step);
+        let ctg = dp_backward(v, &table, grid, b.soc_initial, self.opt.soc_tolerance);
+        let n = table.steps.len();
+        let (unmet_s, first) = unmet_time(&table, 0..n);
+        let mut reason = None;
+        if let Some(k) = first {
+            reason = Some(crate::sim::cannot_follow_reason(
+                unmet_s,
+                Some(cycle.time_s[k + 1]),
+            ));
+        }
+        let j0 = grid.interp(&ctg.j[0], b.soc_initial);
+        if !j0.is_finite() {
+            let r =
+                "no control sequence keeps SOC within [soc_min, soc_max] on this cycle".to_string();
+            reason = Some(match reason {
+                Some(x) => format!("{x}; {r}"),
+                None => r,
+            });
+        }
+        self.report = ControllerReport {
+            dp_soc_grid: Some(grid.describe()),
+            candidate_evaluations: ctg.evaluations,
+            infeasible_reason: reason,
+            ..ControllerReport::default()
+        };
+        self.table = Some(table);
+        self.ctg = Some(Arc::new(ctg));
+    }
+
+    /// The candidate DP applies at `step` from `soc`: the least stage + future cost, or off the
+    /// grid (the window cannot be kept) the least battery draw.
+    fn pick(&self, v: &Vehicle, step: usize, soc: f64) -> super::candidates::Candidate {
+        let table = self.table.as_ref().expect("reset before decide");
+        let ctg = self.ctg.as_ref().expect("reset before decide");
+        let st = &table.steps[step];
+        let pick = dp_choose(v, st, &ctg.grid, &ctg.j[step + 1], soc)
+            .map(|(i, _)| i)
+            .or_else(|| {
+                st.candidates
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| a.1.power_battery.total_cmp(&b.1.power_battery))
+                    .map(|(i, _)| i)
+            });
+        pick.map(|i| st.candidates[i])
+            .unwrap_or(super::candidates::Candidate {
+                decision: super::candidates::key_off_decision(v),
+                fuel_rate: 0.0,
+                power_battery: 0.0,
+            })
+    }
+
+    /// The applied policy marched over the cycle from SOC(0), as the simulation will apply it:
+    /// (fuel, kg; final SOC).
+    pub fn forward(&self, v: &Vehicle) -> (f64, f64) {
+        let table = self.table.as_ref().expect("reset before forward");
+        let b = &v.battery;
+        let (mut fuel, mut soc) = (0.0, b.soc_initial);
+        for (k, st) in table.steps.iter().enumerate() {
+            let c = self.pick(v, k, soc);
+            fuel += c.fuel_rate * st.dt_s;
+            soc -= st.dt_s * battery_current(b, soc, c.power_battery) / b.capacity_c;
+        }
+        (fuel, soc)
+    }
 }
 
 impl Controller for Dp {
@@ -171,56 +241,15 @@ impl Controller for Dp {
 
     fn reset(&mut self, v: &Vehicle, cycle: &Cycle) {
         let table = cycle_candidates(v, cycle, self.opt.ratios, self.opt.torques);
-        let b = &v.battery;
-        let grid = SocGrid::new(b.soc_min, b.soc_max, self.opt.dp_soc_step);
-        let ctg = dp_backward(v, &table, grid, b.soc_initial, self.opt.soc_tolerance);
-        let n = table.steps.len();
-        let (unmet_s, first) = unmet_time(&table, 0..n);
-        let mut reason = None;
-        if let Some(k) = first {
-            reason = Some(format!(
-                "cannot follow the cycle: {unmet_s:.0} s of demand beyond the engine and ISA (first at t = {:.0} s)",
-                cycle.time_s[k + 1]
-            ));
-        }
-        let j0 = grid.interp(&ctg.j[0], b.soc_initial);
-        if !j0.is_finite() {
-            let r =
-                "no control sequence keeps SOC within [soc_min, soc_max] on this cycle".to_string();
-            reason = Some(reason.map_or(r.clone(), |x| format!("{x}; {r}")));
-        }
-        self.report = ControllerReport {
-            dp_soc_grid: Some(grid.describe()),
-            candidate_evaluations: ctg.evaluations,
-            infeasible_reason: reason,
-            ..ControllerReport::default()
-        };
-        self.table = Some(Arc::new(table));
-        self.ctg = Some(Arc::new(ctg));
+        self.reset_with(v, cycle, Arc::new(table));
     }
 
     fn decide(&mut self, v: &Vehicle, step: usize, _d: &Demand, soc: f64) -> Choice {
-        let table = self.table.as_ref().expect("reset before decide").clone();
-        let ctg = self.ctg.as_ref().expect("reset before decide").clone();
-        let st = &table.steps[step];
-        self.report.candidate_evaluations += st.candidates.len() as u64;
-        let pick = dp_choose(v, st, &ctg.grid, &ctg.j[step + 1], soc)
-            .map(|(i, _)| i)
-            .or_else(|| {
-                // Off the grid (the window cannot be kept): take the least battery draw.
-                st.candidates
-                    .iter()
-                    .enumerate()
-                    .min_by(|a, b| a.1.power_battery.total_cmp(&b.1.power_battery))
-                    .map(|(i, _)| i)
-            });
-        let c = pick
-            .map(|i| st.candidates[i])
-            .unwrap_or(super::candidates::Candidate {
-                decision: super::candidates::key_off_decision(v),
-                fuel_rate: 0.0,
-                power_battery: 0.0,
-            });
+        let n = self.table.as_ref().expect("reset before decide").steps[step]
+            .candidates
+            .len();
+        self.report.candidate_evaluations += n as u64;
+        let c = self.pick(v, step, soc);
         Choice::plain(
             c.decision,
             if c.decision.engine_on {

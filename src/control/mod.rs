@@ -168,9 +168,10 @@ pub const MAX_TORQUES: u32 = 1024;
 /// engine-alone torque at each ratio): 40 bytes each, 328 kB a step, 0.6 GB for the 1800
 /// steps of a WLTC.
 pub const MAX_CANDIDATES_PER_STEP: u64 = 8192;
-/// Finest SOC grid step of `dp` (`--dp-soc-step`): at most 10 001 grid points over a window as
-/// wide as [0, 1], with 8 bytes of cost-to-go per point and step.
-pub const MIN_DP_SOC_STEP: f64 = 1e-4;
+/// Finest SOC grid step of `dp` (`--dp-soc-step`): at most 40 001 grid points over a window as
+/// wide as [0, 1], with 8 bytes of cost-to-go per point and step (4801 points over the default
+/// window [0.5, 0.8] at 0.0000625, the 4× refinement of the default step).
+pub const MIN_DP_SOC_STEP: f64 = 2.5e-5;
 
 impl OptimalParams {
     /// Rejects settings no solver can use, and grids beyond the caps above (their work and
@@ -253,7 +254,7 @@ impl OptimalParams {
                 "dp_soc_step",
                 self.dp_soc_step,
                 &format!(
-                    "finer than {MIN_DP_SOC_STEP}, the finest SOC grid step (at most 10 001 grid \
+                    "finer than {MIN_DP_SOC_STEP}, the finest SOC grid step (at most 40 001 grid \
                      points)"
                 ),
             );

@@ -29,7 +29,8 @@
 
 use std::sync::Arc;
 
-use super::candidates::{cycle_candidates, CycleCandidates, StepCandidates};
+use super::candidates::{cycle_candidates, unmet_time, CycleCandidates, StepCandidates};
+use super::dp::Dp;
 use super::shooting::Shooter;
 use super::{Choice, Controller, ControllerReport, OptimalParams};
 use crate::cycle::Cycle;
@@ -37,7 +38,6 @@ use crate::model::battery::{
     battery_current, battery_current_dsoc, battery_ocv, battery_resistance, Battery,
 };
 use crate::model::vehicle::{Demand, Vehicle};
-use crate::sim::UNMET_TOL_NM;
 
 /// How the Hamiltonian sees the battery.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -338,20 +338,6 @@ pub fn pmp_shoot(
     sh.shot().expect("shooting ends with a result").clone()
 }
 
-/// Time the design cannot follow the cycle, s, and the first such step.
-pub fn unmet_time(table: &CycleCandidates, range: std::ops::Range<usize>) -> (f64, Option<usize>) {
-    let mut t = 0.0;
-    let mut first = None;
-    for k in range {
-        let s = &table.steps[k];
-        if s.unmet_nm > UNMET_TOL_NM {
-            t += s.dt_s;
-            first.get_or_insert(k);
-        }
-    }
-    (t, first)
-}
-
 /// The `pmp` / `ecms` controller: shoots λ(0) in `reset`, then applies the minimum of H with the
 /// co-state marching along.
 pub struct Pmp {
@@ -364,6 +350,8 @@ pub struct Pmp {
     lambda: f64,
     soc_target: f64,
     tie: Tie,
+    /// DP, where it settled the design ([`dp_should_settle`]): then it decides every step.
+    dp: Option<Dp>,
     report: ControllerReport,
     scratch: Vec<(f64, f64)>,
 }
@@ -381,6 +369,7 @@ impl Pmp {
                 soc: 0.0,
                 band_kg_s: 0.0,
             },
+            dp: None,
             report: ControllerReport::default(),
             scratch: Vec::new(),
         }
@@ -397,12 +386,8 @@ pub fn shot_report(
     let (unmet_s, first) = unmet_time(table, range);
     let mut reason = shot.reason.clone();
     if let Some(k) = first {
-        let t = cycle.time_s[k + 1];
-        let follow = format!("cannot follow the cycle: {unmet_s:.0} s of demand beyond the engine and ISA (first at t = {t:.0} s)");
-        reason = Some(match reason {
-            Some(r) => format!("{follow}; {r}"),
-            None => follow,
-        });
+        let follow = crate::sim::cannot_follow_reason(unmet_s, Some(cycle.time_s[k + 1]));
+        reason = Some(crate::sim::reason_before(follow, reason));
     }
     ControllerReport {
         lambda0: Some(shot.lambda0),
@@ -490,6 +475,49 @@ pub fn pick_shot(var: Shot, con: Shot, soc_target: f64) -> (BatteryModel, Shot) 
     (model, shot)
 }
 
+/// How much less fuel, relative, the shooting that missed the SOC band must burn once
+/// SOC-corrected than the charge-sustaining one for [`dp_should_settle`] to call DP in.
+pub const DP_SETTLE_GAP: f64 = 0.0025;
+
+/// How near the band, in tolerances of |SOC(t_f) − SOC(0)|, the nearer of two shootings that
+/// both missed it must end for [`dp_should_settle`] to call DP in: a miss that near is a jump
+/// of SOC(t_f) across the band (the shooting says so), not a design that cannot be made
+/// charge-sustaining, whose shootings end far off.
+pub const DP_SETTLE_MISS_TOLERANCES: f64 = 5.0;
+
+/// Whether the two shootings of a design point at a charge-sustaining result better than either
+/// found, so that DP should settle it (the caller also asks that the design follows the cycle):
+///
+/// - one converged, the other not, and the one that missed the band burns, SOC-corrected
+///   (`crate::sim::soc_corrected_fuel_kg`), more than [`DP_SETTLE_GAP`] less fuel; or
+/// - neither converged, and the nearer ended within [`DP_SETTLE_MISS_TOLERANCES`] tolerances.
+///
+/// Both come of a pack so small that one step's engine-on/off choice moves SOC by more than the
+/// band is wide (a 1-string pack with a 50 kW ISA: 0.004 a step against a band of ±0.001): the
+/// constant co-state, which keeps SOC off the ceiling, can then meet the band only by
+/// combinations of such steps that no single λ (nor a tie rule, nor a jump in time) selects,
+/// and the SOC-dependent one meets it, if at all, along a path that throws regeneration away at
+/// the ceiling. Combinations are what DP searches.
+pub fn dp_should_settle(var: &Shot, con: &Shot, v: &Vehicle, soc_target: f64, tol: f64) -> bool {
+    let (hit, miss) = match (var.converged, con.converged) {
+        (true, false) => (var, con),
+        (false, true) => (con, var),
+        (false, false) => {
+            let off = |s: &Shot| (s.soc_final - soc_target).abs();
+            return off(var).min(off(con)) <= DP_SETTLE_MISS_TOLERANCES * tol;
+        }
+        (true, true) => return false,
+    };
+    let b = &v.battery;
+    let stored =
+        crate::model::battery::battery_stored_energy_change_j(b, soc_target, miss.soc_final);
+    let corrected = crate::sim::soc_corrected_fuel_kg(miss.fuel_kg, stored, v.engine.lhv_j_per_kg);
+    corrected < hit.fuel_kg * (1.0 - DP_SETTLE_GAP)
+}
+
+/// The `costate_model` of a `pmp` result that DP settled ([`dp_should_settle`]).
+pub const DP_SETTLED: &str = "dp";
+
 /// The name a co-state model is reported by: that of the controller that uses it alone.
 pub fn costate_model_name(m: BatteryModel) -> &'static str {
     match m {
@@ -564,9 +592,26 @@ impl Controller for Pmp {
         ));
         let n = table.steps.len();
         self.soc_target = v.battery.soc_initial;
-        let (applied, shot) = match self.model {
+        let range = 0..n;
+        let (applied, shot, settle) = match self.model {
             BatteryModel::Variable => {
-                pmp_shoot_both(v, &self.opt, &table, 0..n, self.soc_target, self.soc_target)
+                let shoot = |m| {
+                    pmp_shoot(
+                        v,
+                        &self.opt,
+                        m,
+                        &table,
+                        range.clone(),
+                        self.soc_target,
+                        self.soc_target,
+                    )
+                };
+                let (var, con) = (shoot(BatteryModel::Variable), shoot(BatteryModel::Constant));
+                let follows = unmet_time(&table, range.clone()).1.is_none();
+                let settle = follows
+                    && dp_should_settle(&var, &con, v, self.soc_target, self.opt.soc_tolerance);
+                let (m, shot) = pick_shot(var, con, self.soc_target);
+                (m, shot, settle)
             }
             BatteryModel::Constant => (
                 BatteryModel::Constant,
@@ -575,12 +620,32 @@ impl Controller for Pmp {
                     &self.opt,
                     BatteryModel::Constant,
                     &table,
-                    0..n,
+                    range.clone(),
                     self.soc_target,
                     self.soc_target,
                 ),
+                false,
             ),
         };
+        self.dp = None;
+        if settle {
+            let mut dp = Dp::new(self.opt.clone());
+            dp.reset_with(v, cycle, table.clone());
+            let (fuel, soc_final) = dp.forward(v);
+            let sustains = (soc_final - self.soc_target).abs() <= self.opt.soc_tolerance;
+            if sustains && (fuel < shot.fuel_kg || !shot.converged) {
+                let mut report = shot_report(&shot, &table, range, cycle);
+                report.costate_model = Some(DP_SETTLED);
+                report.converged = Some(true);
+                report.infeasible_reason = None;
+                report.candidate_evaluations += dp.report().candidate_evaluations;
+                report.dp_soc_grid = dp.report().dp_soc_grid;
+                self.report = report;
+                self.dp = Some(dp);
+                self.table = Some(table);
+                return;
+            }
+        }
         self.applied = applied;
         self.report = shot_report(&shot, &table, 0..n, cycle);
         self.report.costate_model = Some(costate_model_name(applied));
@@ -590,6 +655,9 @@ impl Controller for Pmp {
     }
 
     fn decide(&mut self, v: &Vehicle, step: usize, _d: &Demand, soc: f64) -> Choice {
+        if let Some(dp) = self.dp.as_mut() {
+            return dp.decide(v, step, _d, soc);
+        }
         let table = self.table.as_ref().expect("reset before decide").clone();
         let st = &table.steps[step];
         self.report.candidate_evaluations += st.candidates.len() as u64;

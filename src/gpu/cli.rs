@@ -55,12 +55,13 @@ pub fn adapters(json: bool) -> Result<()> {
         "driver",
         "compute",
         "subgroup lanes",
+        "march workgroup",
         "max binding",
         "max buffer",
         "max groups/dim",
         "max invocations/group",
     ];
-    let rows: Vec<[String; 10]> = listing
+    let rows: Vec<[String; 11]> = listing
         .adapters
         .iter()
         .map(|a| {
@@ -75,6 +76,7 @@ pub fn adapters(json: bool) -> Result<()> {
                     Some([lo, hi]) => format!("{lo}-{hi}"),
                     None => "none".to_string(),
                 },
+                a.march_workgroup.map_or("-".to_string(), |w| w.to_string()),
                 mib(a.limits.max_storage_buffer_binding_size),
                 mib(a.limits.max_buffer_size),
                 a.limits.max_compute_workgroups_per_dimension.to_string(),

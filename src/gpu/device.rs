@@ -236,6 +236,9 @@ pub struct AdapterReport {
     /// The fewest and most lanes of a subgroup, where the adapter has subgroup operations
     /// (wgpu's `subgroups` feature, which the PMP march needs); `null` where it has none.
     pub subgroup_lanes: Option<[u32; 2]>,
+    /// The PMP march's workgroup on this adapter ([`subgroup_workgroup`]); `null` without
+    /// subgroup operations.
+    pub march_workgroup: Option<u32>,
     /// The adapter's key limits.
     pub limits: KeyLimits,
 }
@@ -345,6 +348,11 @@ fn enumerate(backends: wgpu::Backends) -> Vec<wgpu::Adapter> {
 
 fn report(adapter: &wgpu::Adapter) -> AdapterReport {
     let c = Candidate::of(adapter);
+    let subgroup_lanes = adapter
+        .features()
+        .contains(wgpu::Features::SUBGROUP)
+        .then_some([c.info.subgroup_min_size, c.info.subgroup_max_size]);
+    let limits = KeyLimits::of(&adapter.limits());
     AdapterReport {
         name: c.info.name.clone(),
         backend: c.info.backend.to_str().to_string(),
@@ -354,11 +362,10 @@ fn report(adapter: &wgpu::Adapter) -> AdapterReport {
         vendor: c.info.vendor,
         device: c.info.device,
         compute_shaders: c.compute,
-        subgroup_lanes: adapter
-            .features()
-            .contains(wgpu::Features::SUBGROUP)
-            .then_some([c.info.subgroup_min_size, c.info.subgroup_max_size]),
-        limits: KeyLimits::of(&adapter.limits()),
+        subgroup_lanes,
+        march_workgroup: subgroup_lanes
+            .map(|l| subgroup_workgroup(l, limits.max_compute_invocations_per_workgroup)),
+        limits,
     }
 }
 
@@ -511,6 +518,20 @@ pub(crate) fn capture_errors<R>(
     let oom = pollster::block_on(oom.pop());
     let internal = pollster::block_on(internal.pop());
     (result, validation.or(oom).or(internal))
+}
+
+/// Largest workgroup a one-subgroup-a-workgroup kernel (the PMP march) is given.
+pub const MAX_SUBGROUP_WORKGROUP: u32 = 64;
+
+/// The workgroup size that makes a workgroup one subgroup on an adapter whose subgroups have
+/// `subgroup_lanes` (fewest, most) lanes and whose workgroups may have `max_invocations`: its
+/// widest subgroup — 8 on lavapipe at 256-bit vectors, 4 at 128, 32 on NVIDIA, 64 on AMD —
+/// within [`MAX_SUBGROUP_WORKGROUP`] and the limit.
+pub fn subgroup_workgroup(subgroup_lanes: [u32; 2], max_invocations: u32) -> u32 {
+    subgroup_lanes[1]
+        .max(subgroup_lanes[0])
+        .clamp(1, MAX_SUBGROUP_WORKGROUP)
+        .min(max_invocations.max(1))
 }
 
 #[cfg(test)]

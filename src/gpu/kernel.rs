@@ -407,6 +407,19 @@ impl ComputeKernel {
         entry_point: &str,
         bindings: &[Binding],
     ) -> Result<Self, GpuError> {
+        Self::with_constants(ctx, label, wgsl_source, entry_point, bindings, &[])
+    }
+
+    /// [`ComputeKernel::new`] with values for the shader's pipeline-overridable constants
+    /// (`override` declarations, by name), such as a workgroup size chosen for the adapter.
+    pub fn with_constants(
+        ctx: &GpuContext,
+        label: &str,
+        wgsl_source: &str,
+        entry_point: &str,
+        bindings: &[Binding],
+        constants: &[(&str, f64)],
+    ) -> Result<Self, GpuError> {
         let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
             .iter()
             .enumerate()
@@ -454,7 +467,10 @@ impl ComputeKernel {
                     layout: Some(&pipeline_layout),
                     module: &module,
                     entry_point: Some(entry_point),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants,
+                        ..Default::default()
+                    },
                     cache: None,
                 });
             (pipeline, layout)
