@@ -45,7 +45,7 @@ struct Run {
 }
 
 fn load(path: &str, cycles: &[String]) -> Run {
-    let df = hevx::pareto::read_parquet(Path::new(path)).expect("a results file");
+    let df = hevx::analysis::pareto::read_parquet(Path::new(path)).expect("a results file");
     let names = strs(&df, "design");
     let (mpg, accel) = (f64s(&df, "mpg_combined"), f64s(&df, "accel_0_60_s"));
     let baseline = names

@@ -21,19 +21,20 @@
 //!
 //! `cargo run --release --example kernel_ab -- table|march A B [rounds=8] [designs=16] [cycle=udds]`
 
-use hevx::backend::{GpuSweep, TABLE_BINDINGS};
 use hevx::control::pmp::pmp_lambda_guess;
 use hevx::control::OptimalParams;
-use hevx::cpu::candidate_table::candidate_table;
+use hevx::eval::gpu::GpuSweep;
 use hevx::gpu::kernel::{
     output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, Bound,
     ComputeKernel, TexelTable,
 };
 use hevx::gpu::GpuContext;
-use hevx::layout::{
-    candidate_slots, kernel_source_in, step_entries, DesignGpu, ProbeGpu, StepGpu, SweepParamsGpu,
-    HULL_SLOT, MARCH_INFO_WORDS,
+use hevx::kernels::abi::{
+    candidate_slots, step_entries, DesignGpu, ProbeGpu, StepGpu, SweepParamsGpu, HULL_SLOT,
+    MARCH_INFO_WORDS,
 };
+use hevx::kernels::candidate_table_twin::candidate_table;
+use hevx::kernels::kernel_source_in;
 use hevx::model::Vehicle;
 
 fn main() {
@@ -53,9 +54,9 @@ fn main() {
     let cycle_name = args.get(6).map_or("udds", |s| s.as_str());
     let ctx = hevx::gpu::test_context().expect("an adapter");
     let steps = hevx::cycle::resolve(cycle_name).expect("a cycle").steps();
-    let vehicles: Vec<Vehicle> = hevx::evaluate::random_designs(n_designs, 1, &Default::default())
+    let vehicles: Vec<Vehicle> = hevx::eval::cpu::random_designs(n_designs, 1, &Default::default())
         .iter()
-        .map(Vehicle::new)
+        .map(hevx::design::Design::vehicle)
         .collect();
     let ab = Ab {
         ctx: &ctx,
@@ -185,7 +186,9 @@ fn table(ab: &Ab) {
     let kernels: Vec<ComputeKernel> = sources
         .iter()
         .map(|wgsl| {
-            ComputeKernel::new(ctx, "candidate_table", wgsl, "main", TABLE_BINDINGS).unwrap()
+            ComputeKernel::reflected(ctx, "candidate_table", wgsl, "main", &[])
+                .unwrap()
+                .0
         })
         .collect();
     let (times, [a, b]) = in_turn(rounds, |i| {
@@ -248,7 +251,7 @@ fn march(ab: &Ab) {
                 lambda0: guess * f,
                 tie_soc: v.battery.soc_initial as f32,
                 tie_band_kg_s: band,
-                costate: hevx::layout::COSTATE_SOC_DEPENDENT,
+                costate: hevx::kernels::abi::COSTATE_SOC_DEPENDENT,
             });
         }
     }

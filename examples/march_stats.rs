@@ -14,10 +14,9 @@
 use hevx::control::pmp::{pmp_lambda_guess, March};
 use hevx::control::shooting::Shooter;
 use hevx::control::OptimalParams;
-use hevx::cpu::candidate_table::{candidate_march_info, candidate_table};
-use hevx::cpu::pmp_sweep::{pmp_sweep_counted, SearchCounts};
-use hevx::layout::{candidate_slots, DesignGpu, ProbeGpu, StepGpu, SweepParamsGpu};
-use hevx::model::vehicle::Vehicle;
+use hevx::kernels::abi::{candidate_slots, DesignGpu, ProbeGpu, StepGpu, SweepParamsGpu};
+use hevx::kernels::candidate_table_twin::{candidate_march_info, candidate_table};
+use hevx::kernels::pmp_sweep_twin::{pmp_sweep_counted, SearchCounts};
 
 fn main() {
     let arg = |i: usize| std::env::args().nth(i);
@@ -31,7 +30,7 @@ fn main() {
             .collect()
     } else {
         let n = first.parse().expect("designs: a count");
-        hevx::evaluate::random_designs(n, seed, &Default::default())
+        hevx::eval::cpu::random_designs(n, seed, &Default::default())
     };
     let per_design = std::env::var("DESIGNS").is_ok();
     let trace = std::env::var("TRACE").is_ok();
@@ -45,13 +44,17 @@ fn main() {
     let mut probes_by = [0u64; 3];
     let mut converged = 0;
     for (di, d) in designs.iter().enumerate() {
-        let v = Vehicle::new(d);
+        let v = d.vehicle();
         let gd = [DesignGpu::from_vehicle(&v)];
         let (table, info) = candidate_table(&v, &steps, opt.ratios, opt.torques, true);
         let march = candidate_march_info(&gs, &table, &info, n_slots as usize);
         let params = SweepParamsGpu {
             n_probes: 1,
-            ..SweepParamsGpu::for_cycle(steps.len(), &opt, hevx::layout::march_loop_budget(1))
+            ..SweepParamsGpu::for_cycle(
+                steps.len(),
+                &opt,
+                hevx::kernels::pmp_sweep::march_loop_budget(1),
+            )
         };
         let soc0 = v.battery.soc_initial;
         let guess = pmp_lambda_guess(&v, soc0);
@@ -70,7 +73,7 @@ fn main() {
                 lambda0: p.lambda0 as f32,
                 tie_soc: p.tie.soc as f32,
                 tie_band_kg_s: p.tie.band_kg_s as f32,
-                costate: hevx::layout::COSTATE_SOC_DEPENDENT,
+                costate: hevx::kernels::abi::COSTATE_SOC_DEPENDENT,
             };
             let mut counts = SearchCounts::default();
             let r = pmp_sweep_counted(&params, 8, &gd, &table, &march, &[g], &mut counts)[0];

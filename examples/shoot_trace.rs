@@ -9,19 +9,18 @@ use hevx::control::candidates::cycle_candidates;
 use hevx::control::pmp::{pmp_lambda_guess, pmp_march, BatteryModel};
 use hevx::control::shooting::Shooter;
 use hevx::control::OptimalParams;
-use hevx::model::vehicle::Vehicle;
 
 fn main() {
     let arg = |i: usize| std::env::args().nth(i);
     let n: usize = arg(1).map_or(16, |s| s.parse().expect("designs: a count"));
     let seed: u64 = arg(2).map_or(1, |s| s.parse().expect("seed: an integer"));
     let cycle_name = arg(3).unwrap_or_else(|| "udds".into());
-    let designs = hevx::evaluate::random_designs(n, seed, &Default::default());
+    let designs = hevx::eval::cpu::random_designs(n, seed, &Default::default());
     let cycle = hevx::cycle::resolve(&cycle_name).expect("a cycle");
     let opt = OptimalParams::default();
     let (mut total, mut converged) = (0, 0);
     for (i, d) in designs.iter().enumerate() {
-        let v = Vehicle::new(d);
+        let v = d.vehicle();
         let table = cycle_candidates(&v, &cycle, opt.ratios, opt.torques);
         let steps = table.steps.len();
         let soc0 = v.battery.soc_initial;

@@ -1,6 +1,6 @@
 // candidate_table: one invocation per (design, distinct step) of a dispatch (the first
-// params.table_steps steps given; see StepGpu::table_order in src/layout.rs). Evaluates every candidate
-// of the step (src/control/candidates.rs; CPU twin src/cpu/candidate_table.rs) and writes
+// params.table_steps steps given; see StepGpu::table_order in src/kernels/abi.rs). Evaluates every candidate
+// of the step (src/control/candidates.rs; CPU twin src/kernels/candidate_table_twin.rs) and writes
 // (fuel rate kg/s, battery power W) per admissible candidate into the step's region of
 // n_slots + front_capacity entries, and (the wheel torque no candidate can deliver N·m, the
 // admissible candidates, the front's staircase, the front's candidates within the band) to
@@ -62,12 +62,12 @@ fn candidate_table_write(e: u32, v: vec2<f32>) {
 // with a constant bound the run index is the same in every invocation and llvmpipe loads the
 // heads as vectors, where a bound that differs between invocations has it gather them lane by
 // lane. Engine off opens no run, so that the scan stays at one run a ratio. Mirrors MAX_RUNS in
-// src/cpu/candidate_table.rs.
+// src/kernels/candidate_table_twin.rs.
 const MAX_RUNS: u32 = 16u;
 // Most loop iterations of building a front (candidates × (4 + MAX_RUNS)): llvmpipe up to
 // Mesa 22.3 ends an invocation's loops after 65 535 iterations in all (the same bound
 // everywhere, so that every adapter builds the same fronts). Mirrors MAX_MERGE_LOOPS in
-// src/cpu/candidate_table.rs.
+// src/kernels/candidate_table_twin.rs.
 const MAX_MERGE_LOOPS: u32 = 40000u;
 // Most packed candidates of a step kept in the invocation's memory, `cand`, for the merge to
 // read back (the 544 slots of the default grid and a little more); with more no front is
@@ -75,10 +75,10 @@ const MAX_MERGE_LOOPS: u32 = 40000u;
 // loads a storage buffer's, lane by lane (the table itself is write-only here). A larger array
 // builds fronts for larger grids at the cost of compile time, which grows as its square on
 // llvmpipe (once per machine: Mesa's shader cache keeps it). Mirrors CAND_MAX in
-// src/cpu/candidate_table.rs.
+// src/kernels/candidate_table_twin.rs.
 const CAND_MAX: u32 = 576u;
 
-// Most candidates of a step's hull. Mirrors HULL_MAX in src/layout.rs.
+// Most candidates of a step's hull. Mirrors HULL_MAX in src/kernels/abi.rs.
 const HULL_MAX: u32 = 64u;
 
 // Most packed candidates of less fuel than FRONT_TIE_BAND_KG_S (engine off) a step keeps the

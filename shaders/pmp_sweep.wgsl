@@ -13,7 +13,7 @@
 // Hamiltonian H = fuel + λ·dSOC/dt with the SOC window as a hard limit and ties broken toward
 // the probe's tie SOC, then λ' = −∂H/∂SOC — or, for a probe of constant co-state
 // (probe.costate, ecms), H with U_o and R_i of the design's initial SOC and λ held. Same loop as the CPU reference pmp_march
-// (src/control/pmp.rs) and its f32 twin src/cpu/pmp_sweep.rs.
+// (src/control/pmp.rs) and its f32 twin src/kernels/pmp_sweep_twin.rs.
 
 @group(0) @binding(0) var<uniform> params: SweepParamsGpu;
 @group(0) @binding(1) var<storage, read> designs: array<DesignGpu>;
@@ -200,14 +200,14 @@ fn pmp_front_use(d: DesignGpu, soc: f32, lambda: f32, u: f32, r: f32, dt: f32, l
 
 // Tie band, kg/s, above which ties toward a lower SOC search every admissible candidate: the
 // front holds what may tie within FRONT_TIE_BAND_KG_S (less the f32 floor of the band).
-// Mirrors PMP_FRONT_TIE_BAND in src/cpu/pmp_sweep.rs.
+// Mirrors PMP_FRONT_TIE_BAND in src/kernels/pmp_sweep_twin.rs.
 const PMP_FRONT_TIE_BAND: f32 = 1.05e-6;
 // Tie band, kg/s, up to which ties toward a lower SOC search the staircase alone. Mirrors
-// PMP_STRICT_TIE_BAND in src/cpu/pmp_sweep.rs.
+// PMP_STRICT_TIE_BAND in src/kernels/pmp_sweep_twin.rs.
 const PMP_STRICT_TIE_BAND: f32 = 1e-8;
 // Tie band, kg/s, up to which a step may search the staircase's hull alone: half what the hull
 // keeps (HULL_KEEP_KG_S), the rest a margin for f32 rounding. Mirrors PMP_HULL_BAND in
-// src/cpu/pmp_sweep.rs.
+// src/kernels/pmp_sweep_twin.rs.
 const PMP_HULL_BAND: f32 = 1e-8;
 
 // Whether a step the staircase serves (pmp_front_use 1, so λ ≤ 0 and the window admits its
@@ -262,7 +262,7 @@ fn pmp_tie_reduce(t: PmpTie, up: bool) -> PmpTie {
 // Loop iterations llvmpipe counts for one step over n entries on `lanes` lanes: the step's
 // own, and each pass's rounds plus one (the vector takes a loop's back edge once more as its
 // last lane leaves, and runs a skipped pass 2 once, masked). Mirrors pmp_step_loops in
-// src/cpu/pmp_sweep.rs.
+// src/kernels/pmp_sweep_twin.rs.
 fn pmp_step_loops(n: u32, ties: bool, lanes: u32) -> u32 {
     let rounds = (n + lanes - 1u) / lanes;
     if ties {
@@ -272,7 +272,7 @@ fn pmp_step_loops(n: u32, ties: bool, lanes: u32) -> u32 {
 }
 
 // Invocations a workgroup: set at pipeline creation to the adapter's widest subgroup
-// (`march_workgroup` in src/backend.rs), so a workgroup is one subgroup.
+// (`march_workgroup` in src/eval/gpu.rs), so a workgroup is one subgroup.
 override MARCH_WORKGROUP: u32 = 8u;
 
 // One subgroup per probe: its lanes search a step's entries side by side (lane l takes

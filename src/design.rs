@@ -1,22 +1,16 @@
 //! Design files: one vehicle sizing in TOML, every key optional over the baseline, units in the
 //! key names. Unknown keys are errors, so a typo never falls back silently to a default.
 //!
-//! ```toml
-//! name = "baseline"                 # optional
-//! [vehicle]  mass_glider_kg, mass_kg, drag_coefficient, frontal_area_m2, rolling_resistance,
-//!            wheel_radius_m, air_density_kg_m3, gravity_m_s2
-//! [engine]   displacement_l, cylinders, idle_rpm, redline_rpm, willans_*, wot_pme_bar, fuel_*
-//! [isa]      peak_power_kw, base_speed_rpm, loss_k0, loss_k1, intrinsic_efficiency, aux_power_w
-//! [battery]  cells_series, strings, cell_*, soc_initial, soc_min, soc_max
-//! [driveline] final_drive_ratio, final_drive_efficiency, cvt_ratio_min, cvt_ratio_max,
-//!            cvt_efficiency, tc_slip_rpm, tc_clutch_max_torque_nm, tc_*_coefficients
-//! [rules]    thresholds of the rule-based controller (see `control::rules::RulesParams`)
-//! ```
+//! Each section is one component's parameters, defined (with unit, baseline and plausible range)
+//! beside its physics: `[vehicle]` in `model::road`, `[engine]` in `model::engine`, `[isa]` in
+//! `model::isa`, `[battery]` in `model::battery`, `[driveline]` in `model::driveline`, and
+//! `[rules]`, the rule-based controller's thresholds, in `control::rules`. `name` is optional.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::check::{show, Range};
 use crate::control::rules::RulesParams;
 use crate::error::{HevxError, Result};
 use crate::model::battery::BatteryParams;
@@ -24,6 +18,7 @@ use crate::model::driveline::DrivelineParams;
 use crate::model::engine::EngineParams;
 use crate::model::isa::IsaParams;
 use crate::model::road::VehicleParams;
+use crate::model::vehicle::Vehicle;
 
 /// One vehicle sizing: what a design file holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -150,6 +145,18 @@ impl Design {
         Ok(())
     }
 
+    /// The vehicle this design describes.
+    pub fn vehicle(&self) -> Vehicle {
+        Vehicle::assemble(
+            self.label(),
+            &self.vehicle,
+            &self.engine,
+            &self.isa,
+            &self.battery,
+            &self.driveline,
+        )
+    }
+
     /// The display name: `name`, else "design".
     pub fn label(&self) -> &str {
         self.name.as_deref().unwrap_or("design")
@@ -161,54 +168,6 @@ const SECTIONS: [&str; 6] = ["vehicle", "engine", "isa", "battery", "driveline",
 
 /// Most CVT ratios the rule-based controller tries per step (its work per step grows with it).
 pub const MAX_RULES_RATIOS: u32 = 1024;
-
-/// What a parameter may be.
-#[derive(Debug, Clone, Copy)]
-pub enum Range {
-    Finite,
-    Positive,
-    NonNegative,
-    /// In (0, 1].
-    Fraction,
-    /// In [0, 1].
-    UnitInterval,
-    /// In [lo, hi]: the range within which the model is plausible for the key (documented with
-    /// the key).
-    Within(f64, f64),
-}
-
-impl Range {
-    /// Why `x` is out of range, or None.
-    pub fn violated(self, x: f64) -> Option<String> {
-        if !x.is_finite() {
-            return Some("is not a finite number".into());
-        }
-        let why = match self {
-            Range::Finite => return None,
-            Range::Positive if x <= 0.0 => "must be greater than 0".to_string(),
-            Range::NonNegative if x < 0.0 => "must not be negative".to_string(),
-            Range::Fraction if !(x > 0.0 && x <= 1.0) => "must be in (0, 1]".to_string(),
-            Range::UnitInterval if !(0.0..=1.0).contains(&x) => "must be in [0, 1]".to_string(),
-            Range::Within(lo, hi) if !(lo..=hi).contains(&x) => format!(
-                "is outside the plausible range [{}, {}] of the model",
-                show(lo),
-                show(hi)
-            ),
-            _ => return None,
-        };
-        Some(why)
-    }
-}
-
-/// A number for a message: plain for everyday magnitudes, in exponent form for very large or
-/// very small ones (1e30 rather than thirty-one digits).
-pub fn show(x: f64) -> String {
-    if x != 0.0 && x.is_finite() && !(1e-4..1e7).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}
 
 /// The field name in serde's "unknown field `x`, expected …" message.
 fn unknown_field(msg: &str) -> Option<String> {

@@ -31,12 +31,79 @@ pub enum HevxError {
         #[source]
         source: std::io::Error,
     },
-    /// Anything the simulation itself rejects (e.g. an unknown controller name).
+    /// A command-line flag given a value that cannot be used: "`--flag`: value …: why".
+    #[error("{flag}: {message}")]
+    Usage { flag: String, message: String },
+    /// A name that is none of the known ones (a controller, a manoeuvre, a weighting, a limit).
+    #[error("unknown {what} `{name}` (known: {known})")]
+    Unknown {
+        what: &'static str,
+        name: String,
+        known: String,
+    },
+    /// A results or sweep file, or a folder of them, that cannot be used as it is.
+    #[error("{}: {message}", path.display())]
+    File { path: PathBuf, message: String },
+    /// The GPU could not do what was asked (a [`crate::gpu::GpuError`]).
+    #[error("GPU: {0}")]
+    Gpu(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// Standard output could not be written (a closed pipe among others).
+    #[error("standard output: {0}")]
+    Stdout(#[from] std::io::Error),
+    /// A value that cannot be written as JSON.
+    #[error("JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    /// What was being done when `source` went wrong ("writing the trace to out.parquet").
+    #[error("{context}")]
+    Context {
+        context: String,
+        #[source]
+        source: Box<HevxError>,
+    },
+    /// Anything else the simulation itself rejects, said in words.
     #[error("{0}")]
     Invalid(String),
 }
 
 pub type Result<T, E = HevxError> = std::result::Result<T, E>;
+
+/// Says what was being done when an error occurred: [`HevxError::Context`] around it.
+pub trait Context<T> {
+    fn context(self, context: impl Into<String>) -> Result<T>;
+    fn with_context<S: Into<String>>(self, f: impl FnOnce() -> S) -> Result<T>;
+}
+
+impl<T, E: Into<HevxError>> Context<T> for std::result::Result<T, E> {
+    fn context(self, context: impl Into<String>) -> Result<T> {
+        self.map_err(|e| HevxError::Context {
+            context: context.into(),
+            source: Box::new(e.into()),
+        })
+    }
+
+    fn with_context<S: Into<String>>(self, f: impl FnOnce() -> S) -> Result<T> {
+        self.map_err(|e| HevxError::Context {
+            context: f().into(),
+            source: Box::new(e.into()),
+        })
+    }
+}
+
+/// A results or sweep file that cannot be used as it is: its path and why.
+pub fn file_error(path: &std::path::Path, message: impl Into<String>) -> HevxError {
+    HevxError::File {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+/// A command-line error: `flag` and what is wrong with its value.
+pub fn usage(flag: &str, message: impl Into<String>) -> HevxError {
+    HevxError::Usage {
+        flag: flag.into(),
+        message: message.into(),
+    }
+}
 
 impl HevxError {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {

@@ -7,12 +7,12 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
+use hevx::control::ControllerKind;
 use hevx::control::{self, OptimalParams};
 use hevx::cycle::{self, Cycle};
 use hevx::design::Design;
+use hevx::eval::sim::simulate;
 use hevx::model::engine::{engine_fuel_rate, Engine, EngineParams};
-use hevx::model::Vehicle;
-use hevx::sim::simulate;
 
 fn hevx(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_hevx"))
@@ -458,11 +458,11 @@ fn supersonic() -> Cycle {
 #[test]
 fn overspeed_is_infeasible_with_a_reason_and_no_fuel_figure() {
     let d = Design::baseline();
-    let v = Vehicle::new(&d);
+    let v = d.vehicle();
     // At the lowest ratio the crankshaft turns at 500/0.31·3.7·0.42 = 2506 rad/s = 23 935
     // rev/min, four times the 6000 rev/min redline.
     for name in ["rules", "engine-only", "pmp"] {
-        let mut c = control::build(name, &d).unwrap();
+        let mut c = control::build(name.parse::<ControllerKind>().unwrap(), &d.rules).unwrap();
         let s = simulate(&v, &supersonic(), c.as_mut(), false).summary;
         assert!(!s.physical, "{name}");
         assert!(
@@ -504,7 +504,7 @@ fn a_run_without_fuel_is_charge_sustaining_only_if_the_battery_is_untouched() {
     // supplies 50 kJ and no fuel is burnt, which is not charge-sustaining.
     let mut d = Design::baseline();
     d.isa.aux_power_w = 500.0;
-    let v = Vehicle::new(&d);
+    let v = d.vehicle();
     let parked = Cycle {
         name: "parked".into(),
         time_s: vec![0.0, 100.0],
@@ -512,7 +512,7 @@ fn a_run_without_fuel_is_charge_sustaining_only_if_the_battery_is_untouched() {
         grade: vec![0.0, 0.0],
         key_off_s: vec![],
     };
-    let mut c = control::build("rules", &d).unwrap();
+    let mut c = control::build(ControllerKind::Rules, &d.rules).unwrap();
     let s = simulate(&v, &parked, c.as_mut(), false).summary;
     if s.fuel_kg == 0.0 {
         assert!(
@@ -527,7 +527,7 @@ fn a_run_without_fuel_is_charge_sustaining_only_if_the_battery_is_untouched() {
         assert!(s.fuel_kg > 0.0);
         assert_eq!(
             s.charge_sustaining,
-            s.delta_e_over_fuel.abs() <= hevx::sim::CHARGE_SUSTAINING_TOL
+            s.delta_e_over_fuel.abs() <= hevx::control::verdict::CHARGE_SUSTAINING_TOL
         );
     }
 }
@@ -546,8 +546,8 @@ fn every_shipped_design_and_random_sizing_stays_valid() {
         }
     }
     assert!(n >= 5, "{n} design files");
-    let ranges = hevx::evaluate::DesignRanges::default();
-    for d in hevx::evaluate::random_designs(500, 3, &ranges) {
+    let ranges = hevx::eval::cpu::DesignRanges::default();
+    for d in hevx::eval::cpu::random_designs(500, 3, &ranges) {
         d.validate(Path::new("random"))
             .unwrap_or_else(|e| panic!("{e}"));
     }

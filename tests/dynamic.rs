@@ -5,10 +5,11 @@
 //! integrator step is halved, the structure of seed Table 5.2, the CLI's outputs and its errors.
 //! (The weighting filters, RMS/VDV/MTVV and the eigenvalue solver are tested in their modules.)
 
+use hevx::cli::drive::{run, DriveArgs};
 use hevx::control;
+use hevx::control::ControllerKind;
 use hevx::cycle;
 use hevx::design::Design;
-use hevx::dynamic::cli::{run, DriveArgs};
 use hevx::dynamic::linear::{driveline_modes, operating_point, resonance_range, resonance_sweep};
 use hevx::dynamic::manoeuvre::Scenario;
 use hevx::dynamic::metrics::Weighting;
@@ -16,6 +17,7 @@ use hevx::dynamic::sim::{drive, DriveOptions, DriveResult, DynTraceRow};
 use hevx::dynamic::table::{rate_limit_table, SEED_TABLE_B2};
 use hevx::dynamic::torque_converter::TcMode;
 use hevx::dynamic::{DynVehicle, DynamicParams};
+use hevx::eval::sim::simulate;
 use hevx::model::battery::battery_power_limits;
 use hevx::model::cvt::cvt_secondary_torque;
 use hevx::model::engine::engine_max_torque;
@@ -24,7 +26,6 @@ use hevx::model::isa::isa_torque_limits;
 use hevx::model::road::road_resistance_force;
 use hevx::model::torque_converter::torque_converter_open_torques;
 use hevx::model::Vehicle;
-use hevx::sim::simulate;
 use hevx::units::{mph_to_mps, rpm_to_radps};
 use polars::prelude::SerReader;
 
@@ -261,7 +262,7 @@ fn quasi_static_0_60(v: &Vehicle) -> f64 {
 
 #[test]
 fn zero_to_sixty_agrees_with_the_quasi_static_envelope() {
-    let qs = quasi_static_0_60(&Vehicle::new(&Design::baseline()));
+    let qs = quasi_static_0_60(&Design::baseline().vehicle());
     let p = DynamicParams::default();
     let dynamic = hard_accel(&p, false).summary.accel_0_60_s.unwrap();
     // The quasi-static model neglects the rotational inertias (`docs/model.md` §2); the dynamic one
@@ -289,9 +290,9 @@ fn zero_to_sixty_agrees_with_the_quasi_static_envelope() {
     // The quasi-static model's own 0–60 metric (`hevx perf`, `docs/model.md` §8: the same envelope
     // with the front-axle traction limit, which the dynamic model, like the seed's, does not
     // have) agrees with the dynamic model within 5 % with the seed's inertias.
-    let perf = hevx::perf::performance(
-        &Vehicle::new(&Design::baseline()),
-        &hevx::perf::PerfParams::default(),
+    let perf = hevx::eval::perf::performance(
+        &Design::baseline().vehicle(),
+        &hevx::eval::perf::PerfParams::default(),
     );
     let metric = perf.accel_0_60_s.unwrap();
     println!(
@@ -310,8 +311,8 @@ fn fuel_agrees_with_the_quasi_static_model_on_udds_and_hwfet() {
     let p = DynamicParams::default();
     for name in ["udds", "hwfet"] {
         let c = cycle::built_in(name).unwrap();
-        let mut ctrl = control::build("rules", &d).unwrap();
-        let qs = simulate(&Vehicle::new(&d), &c, ctrl.as_mut(), false).summary;
+        let mut ctrl = control::build(ControllerKind::Rules, &d.rules).unwrap();
+        let qs = simulate(&d.vehicle(), &c, ctrl.as_mut(), false).summary;
         let dy = drive(
             &d,
             &p,
@@ -392,7 +393,7 @@ fn table_5_2_reproduces_the_seed_directions() {
     let rows = rate_limit_table(
         &Design::baseline(),
         &DynamicParams::default(),
-        "rules",
+        ControllerKind::Rules,
         Weighting::BandPass,
     )
     .unwrap();
@@ -441,7 +442,7 @@ fn args(extra: &[(&str, &str)]) -> DriveArgs {
         design: format!("{}/designs/baseline.toml", env!("CARGO_MANIFEST_DIR")).into(),
         manoeuvre: Some("tip-in".into()),
         cycle: None,
-        controller: "rules".into(),
+        controller: ControllerKind::Rules,
         limits: Vec::new(),
         weighting: "wd".into(),
         step_s: None,
@@ -454,7 +455,7 @@ fn args(extra: &[(&str, &str)]) -> DriveArgs {
             "manoeuvre" => a.manoeuvre = Some(v.to_string()),
             "limit" => a.limits.push(v.to_string()),
             "weighting" => a.weighting = v.to_string(),
-            "controller" => a.controller = v.to_string(),
+            "controller" => a.controller = v.parse().unwrap(),
             _ => unreachable!(),
         }
     }

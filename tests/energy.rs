@@ -5,11 +5,12 @@
 //! −∫I dt/Q). Sums are recomputed from the trace, not taken from the summary.
 
 use hevx::control;
+use hevx::control::ControllerKind;
 use hevx::cycle::{self, Cycle};
 use hevx::design::Design;
+use hevx::eval::sim::{simulate, TraceRow};
 use hevx::model::road::{road_tractive_force, Road};
 use hevx::model::Vehicle;
-use hevx::sim::{simulate, TraceRow};
 
 /// ∫max(F_tr·v̄, 0) dt straight from the cycle samples, kWh, with no hevx code but the force law.
 fn positive_tractive_kwh(c: &Cycle, mass: f64) -> f64 {
@@ -28,7 +29,7 @@ fn positive_tractive_kwh(c: &Cycle, mass: f64) -> f64 {
 
 #[test]
 fn positive_tractive_energy_of_the_baseline_body() {
-    let v = Vehicle::new(&Design::baseline());
+    let v = Design::baseline().vehicle();
     assert_eq!(v.mass.total_kg, 1450.0);
     for (name, kwh) in [("udds", 1.3416), ("hwfet", 1.6876), ("us06", 2.1612)] {
         let c = cycle::built_in(name).unwrap();
@@ -37,7 +38,7 @@ fn positive_tractive_energy_of_the_baseline_body() {
             (direct / kwh - 1.0).abs() < 1e-3,
             "{name}: hand {direct} vs reference {kwh}"
         );
-        let mut ctrl = control::build("rules", &Design::baseline()).unwrap();
+        let mut ctrl = control::build(ControllerKind::Rules, &Design::baseline().rules).unwrap();
         let s = simulate(&v, &c, ctrl.as_mut(), false).summary;
         assert!(
             (s.tractive_energy_pos_kwh / kwh - 1.0).abs() < 1e-3,
@@ -136,9 +137,9 @@ fn sums(v: &Vehicle, c: &Cycle, trace: &[TraceRow]) -> Sums {
 
 fn closure(design_path: &str, controller: &str, cycle_name: &str) {
     let d = design(design_path);
-    let v = Vehicle::new(&d);
+    let v = d.vehicle();
     let c = cycle::built_in(cycle_name).unwrap();
-    let mut ctrl = control::build(controller, &d).unwrap();
+    let mut ctrl = control::build(controller.parse::<ControllerKind>().unwrap(), &d.rules).unwrap();
     let res = simulate(&v, &c, ctrl.as_mut(), true);
     let sm = &res.summary;
     let s = sums(&v, &c, &res.trace);
@@ -217,8 +218,8 @@ fn hybrid_uses_its_battery_and_beats_the_conventional_on_udds() {
     let conv = design("designs/conventional.toml");
     let c = cycle::built_in("udds").unwrap();
     let run = |d: &Design, ctrl: &str| {
-        let mut k = control::build(ctrl, d).unwrap();
-        simulate(&Vehicle::new(d), &c, k.as_mut(), false).summary
+        let mut k = control::build(ctrl.parse::<ControllerKind>().unwrap(), &d.rules).unwrap();
+        simulate(&d.vehicle(), &c, k.as_mut(), false).summary
     };
     let h = run(&hyb, "rules");
     let e = run(&conv, "engine-only");
@@ -237,9 +238,9 @@ fn hybrid_uses_its_battery_and_beats_the_conventional_on_udds() {
 #[test]
 fn ftp75_soak_is_key_off_and_fuel_adds_up() {
     let d = design("designs/conventional.toml");
-    let v = Vehicle::new(&d);
+    let v = d.vehicle();
     let run = |c: &Cycle| {
-        let mut k = control::build("engine-only", &d).unwrap();
+        let mut k = control::build(ControllerKind::EngineOnly, &d.rules).unwrap();
         simulate(&v, c, k.as_mut(), false).summary
     };
     let udds = cycle::built_in("udds").unwrap();

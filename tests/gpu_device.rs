@@ -281,7 +281,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>,
 
 /// Reads texels `[first, first + count)` of `table` back through `texel_at`.
 fn read_texels(ctx: &GpuContext, table: &TexelTable, first: u32, count: u32) -> Vec<[f32; 2]> {
-    let shared: Vec<&str> = hevx::layout::SHARED_WGSL.iter().map(|(_, s)| *s).collect();
+    let shared: Vec<&str> = hevx::kernels::SHARED_WGSL.iter().map(|(_, s)| *s).collect();
     let source = assemble(&shared, TEXEL_WGSL);
     let kernel = ComputeKernel::new(
         ctx,
@@ -410,7 +410,7 @@ fn the_march_loop_count_is_what_llvmpipe_counts() {
     );
     if limited {
         assert!(
-            u64::from(iterations) > hevx::layout::LOOP_BUDGET,
+            u64::from(iterations) > hevx::kernels::pmp_sweep::LOOP_BUDGET,
             "loops end after {iterations} iterations, within the march's budget"
         );
     }
@@ -431,7 +431,7 @@ fn the_march_loop_count_is_what_llvmpipe_counts() {
         let begun = got[0];
         assert!(got.iter().all(|&k| k == begun), "{got:?}");
         if limited {
-            let per_step = hevx::cpu::pmp_sweep::pmp_step_loops(n, ties, 8);
+            let per_step = hevx::kernels::pmp_sweep_twin::pmp_step_loops(n, ties, 8);
             let want = 65_535 / per_step;
             assert!(
                 begun.abs_diff(want) <= 1,

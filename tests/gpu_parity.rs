@@ -1,19 +1,20 @@
 //! The GPU sweep against its CPU twins and the CPU reference. Runs on any adapter (lavapipe in
 //! CI, where a missing adapter fails the test rather than skipping it: `gpu::test_context`).
 
-use hevx::backend::GpuSweep;
+use hevx::control::ControllerKind;
 use hevx::control::OptimalParams;
-use hevx::cpu::candidate_table::candidate_table;
 use hevx::cycle;
 use hevx::design::Design;
+use hevx::eval::gpu::GpuSweep;
 use hevx::gpu::kernel::{
     output_buffer, read_buffer, storage_buffer, uniform_buffer, workgroups_for, ComputeKernel,
     TexelTable,
 };
-use hevx::layout::{
-    candidate_slots, kernel_source, step_entries, DesignGpu, StepGpu, SweepParamsGpu, HULL_SLOT,
-    MARCH_INFO_WORDS,
+use hevx::kernels::abi::{
+    candidate_slots, step_entries, DesignGpu, StepGpu, SweepParamsGpu, HULL_SLOT, MARCH_INFO_WORDS,
 };
+use hevx::kernels::candidate_table_twin::candidate_table;
+use hevx::kernels::kernel_source;
 use hevx::model::Vehicle;
 
 fn sweep() -> Option<GpuSweep> {
@@ -73,12 +74,12 @@ fn device_table_of(
         table_steps: table_steps as u32,
         ..SweepParamsGpu::for_cycle(gs.len(), opt, 0)
     };
-    let k = ComputeKernel::new(
+    let (k, _) = ComputeKernel::reflected(
         ctx,
         "candidate_table",
         &kernel_source("candidate_table"),
         "main",
-        hevx::backend::TABLE_BINDINGS,
+        &[],
     )
     .unwrap();
     let pb = uniform_buffer(ctx, "p", &params);
@@ -145,11 +146,11 @@ fn repeated_steps_are_tabulated_once() {
 
 fn table_designs() -> Vec<Vehicle> {
     let mut designs = vec![Design::baseline()];
-    designs.extend(hevx::evaluate::random_designs(3, 5, &Default::default()));
-    let more = hevx::evaluate::random_designs(32, 1, &Default::default());
+    designs.extend(hevx::eval::cpu::random_designs(3, 5, &Default::default()));
+    let more = hevx::eval::cpu::random_designs(32, 1, &Default::default());
     designs.push(more[0].clone());
     designs.push(more[14].clone());
-    designs.iter().map(Vehicle::new).collect()
+    designs.iter().map(Design::vehicle).collect()
 }
 
 /// The device's candidate table (f32 port of the model) equals the twin's (f64 model) slot by
@@ -225,7 +226,7 @@ fn candidate_front_kernel_matches_its_twin() {
     let gs: Vec<StepGpu> = StepGpu::cycle_steps(&steps);
     let n_slots_all = candidate_slots(opt.ratios, opt.torques) as usize;
     let want_march =
-        hevx::cpu::candidate_table::candidate_march_info(&gs, &table, &info, n_slots_all);
+        hevx::kernels::candidate_table_twin::candidate_march_info(&gs, &table, &info, n_slots_all);
     assert_eq!(march, want_march, "march info");
     let (mut rows, mut same_len, mut built) = (0usize, 0usize, 0usize);
     let key = |a: &[f32; 2], b: &[f32; 2]| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1]));
@@ -248,13 +249,14 @@ fn candidate_front_kernel_matches_its_twin() {
                 .filter(|e| e[0] >= 0.0)
                 .collect();
             let mut packed = table[at..at + m].to_vec();
-            let cap = hevx::layout::FRONT_CAPACITY as usize;
+            let cap = hevx::kernels::abi::FRONT_CAPACITY as usize;
             let mut want = vec![[0.0f32; 2]; cap];
-            let kappa =
-                hevx::cpu::candidate_table::candidate_hull_kappa(&DesignGpu::from_vehicle(v));
+            let kappa = hevx::kernels::candidate_table_twin::candidate_hull_kappa(
+                &DesignGpu::from_vehicle(v),
+            );
             let (w1, w2, w3) =
-                hevx::cpu::candidate_table::candidate_front(&packed, &mut want, kappa);
-            let (_, near, n_hull) = hevx::layout::step_info_front(&gi);
+                hevx::kernels::candidate_table_twin::candidate_front(&packed, &mut want, kappa);
+            let (_, near, n_hull) = hevx::kernels::abi::step_info_front(&gi);
             let (near, n_hull) = (near as usize, n_hull as usize);
             let room = &table[at + n_slots..at + n_slots + cap];
             let front = &room[..n];
@@ -312,12 +314,12 @@ fn candidate_hull_area_kernel_matches_its_twin() {
         let regions = plain.len();
         assert_eq!(&table[..regions], &plain[..], "{name}: regions");
         assert_eq!(info, plain_info, "{name}: step info");
-        let want = hevx::cpu::candidate_table::candidate_hull_area(&plain, &info, n_slots);
+        let want = hevx::kernels::candidate_table_twin::candidate_hull_area(&plain, &info, n_slots);
         assert_eq!(&table[regions..], &want[..], "{name}: hull area");
         // Hulls that fit are copied (all but a few); the longest are left to their regions.
         let hulls = info
             .iter()
-            .map(|i| hevx::layout::step_info_front(i).2)
+            .map(|i| hevx::kernels::abi::step_info_front(i).2)
             .filter(|&h| h > 0);
         let (fit, long): (Vec<u32>, Vec<u32>) = hulls.partition(|&h| h <= HULL_SLOT);
         assert!(
@@ -351,7 +353,7 @@ fn pmp_sweep_kernel_matches_its_twin_in_workgroups_narrower_and_wider_than_a_sub
     let Some(ctx) = hevx::gpu::test_context() else {
         return;
     };
-    let widest = hevx::backend::march_workgroup(&ctx);
+    let widest = hevx::eval::gpu::march_workgroup(&ctx);
     for wg in [(widest / 2).max(1), widest * 2] {
         let g = GpuSweep::with_march_workgroup(ctx.clone(), wg).expect("pipelines build");
         march_matches_the_twin(&g);
@@ -360,11 +362,11 @@ fn pmp_sweep_kernel_matches_its_twin_in_workgroups_narrower_and_wider_than_a_sub
 
 fn march_matches_the_twin(g: &GpuSweep) {
     let opt = OptimalParams::default();
-    let designs = hevx::evaluate::random_designs(4, 9, &Default::default());
+    let designs = hevx::eval::cpu::random_designs(4, 9, &Default::default());
     let c = cycle::built_in("udds").unwrap();
     let steps = c.steps();
     let n_slots = candidate_slots(opt.ratios, opt.torques);
-    let vehicles: Vec<Vehicle> = designs.iter().map(Vehicle::new).collect();
+    let vehicles: Vec<Vehicle> = designs.iter().map(Design::vehicle).collect();
     let gd: Vec<DesignGpu> = vehicles.iter().map(DesignGpu::from_vehicle).collect();
     let gs: Vec<StepGpu> = StepGpu::cycle_steps(&steps);
     let (mut table, mut info) = (Vec::new(), Vec::new());
@@ -387,20 +389,20 @@ fn march_matches_the_twin(g: &GpuSweep) {
             (0.95, 0.75, 1e-7),
             (0.95, 0.65, 2e-6),
         ] {
-            probes.push(hevx::layout::ProbeGpu {
+            probes.push(hevx::kernels::abi::ProbeGpu {
                 design: i as u32,
                 lambda0: l * f,
                 tie_soc,
                 tie_band_kg_s: band,
-                costate: hevx::layout::COSTATE_SOC_DEPENDENT,
+                costate: hevx::kernels::abi::COSTATE_SOC_DEPENDENT,
             });
         }
     }
     // The same probes with the constant co-state of `ecms`.
     let constant: Vec<_> = probes
         .iter()
-        .map(|p| hevx::layout::ProbeGpu {
-            costate: hevx::layout::COSTATE_CONSTANT,
+        .map(|p| hevx::kernels::abi::ProbeGpu {
+            costate: hevx::kernels::abi::COSTATE_CONSTANT,
             ..*p
         })
         .collect();
@@ -414,9 +416,14 @@ fn march_matches_the_twin(g: &GpuSweep) {
         ..SweepParamsGpu::for_cycle(steps.len(), &opt, g.loop_budget())
     };
     let lanes = g.lanes().0;
-    let march =
-        hevx::cpu::candidate_table::candidate_march_info(&gs, &table, &info, n_slots as usize);
-    let want = hevx::cpu::pmp_sweep::pmp_sweep(&params, lanes, &gd, &table, &march, &probes);
+    let march = hevx::kernels::candidate_table_twin::candidate_march_info(
+        &gs,
+        &table,
+        &info,
+        n_slots as usize,
+    );
+    let want =
+        hevx::kernels::pmp_sweep_twin::pmp_sweep(&params, lanes, &gd, &table, &march, &probes);
     for (i, (a, b)) in got.iter().zip(&want).enumerate() {
         assert_eq!(a.stuck_step, b.stuck_step, "probe {i}: {a:?} vs {b:?}");
         assert!(
@@ -439,14 +446,15 @@ fn gpu_matches_the_cpu_reference_on_1000_designs() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(1000);
-    let designs = hevx::evaluate::random_designs(n, 2026, &Default::default());
+    let designs = hevx::eval::cpu::random_designs(n, 2026, &Default::default());
     let cycles: Vec<_> = ["udds", "hwfet", "nycc"]
         .iter()
         .map(|c| cycle::built_in(c).unwrap())
         .collect();
     let gpu = g.evaluate(&designs, &cycles, &opt).unwrap();
-    let cpu = hevx::evaluate::evaluate_designs(&designs, &cycles, "pmp", &opt).unwrap();
-    let r = hevx::validate::compare(&gpu, &cpu, opt.soc_tolerance);
+    let cpu =
+        hevx::eval::cpu::evaluate_designs(&designs, &cycles, ControllerKind::Pmp, &opt).unwrap();
+    let r = hevx::analysis::validate::compare(&gpu, &cpu, opt.soc_tolerance);
     let ok = r.within_half_pct >= 0.99
         && r.within_two_pct >= 1.0
         && r.feasibility_disagreements == 0
@@ -454,7 +462,7 @@ fn gpu_matches_the_cpu_reference_on_1000_designs() {
     if !ok {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("target/gpu-parity-differences.csv");
-        hevx::validate::write_pairs(&path, &gpu, &cpu).unwrap();
+        hevx::analysis::validate::write_pairs(&path, &gpu, &cpu).unwrap();
         panic!(
             "parity failed on {}: {r:?}; all pairs written to {}",
             g.adapter(),
@@ -471,7 +479,7 @@ fn gpu_matches_the_cpu_reference_on_1000_designs() {
 fn kept_pool_buffers_give_what_fresh_ones_give() {
     let Some(g) = sweep() else { return };
     let opt = OptimalParams::default();
-    let designs = hevx::evaluate::random_designs(5, 17, &Default::default());
+    let designs = hevx::eval::cpu::random_designs(5, 17, &Default::default());
     let udds = vec![cycle::built_in("udds").unwrap()];
     let hwfet = vec![cycle::built_in("hwfet").unwrap()];
     let before = g.stats();
@@ -501,7 +509,7 @@ fn kept_pool_buffers_give_what_fresh_ones_give() {
 fn cycles_in_turn_stop_remaking_the_pool() {
     let Some(g) = sweep() else { return };
     let opt = OptimalParams::default();
-    let designs = hevx::evaluate::random_designs(5, 23, &Default::default());
+    let designs = hevx::eval::cpu::random_designs(5, 23, &Default::default());
     let udds = vec![cycle::built_in("udds").unwrap()];
     let hwfet = vec![cycle::built_in("hwfet").unwrap()];
     let before = g.stats();
@@ -534,7 +542,7 @@ fn cycles_in_turn_stop_remaking_the_pool() {
 fn a_segmented_march_equals_a_whole_one() {
     let Some(g) = sweep() else { return };
     let opt = OptimalParams::default();
-    let designs = hevx::evaluate::random_designs(6, 11, &Default::default());
+    let designs = hevx::eval::cpu::random_designs(6, 11, &Default::default());
     let cycles = vec![cycle::built_in("udds").unwrap()];
     let whole = g.evaluate(&designs, &cycles, &opt).unwrap();
     let whole_dispatches = g.stats().march_dispatches;
@@ -558,7 +566,7 @@ fn a_segmented_march_equals_a_whole_one() {
 fn chunked_sweep_equals_one_batch() {
     let Some(mut g) = sweep() else { return };
     let opt = OptimalParams::default();
-    let designs = hevx::evaluate::random_designs(7, 3, &Default::default());
+    let designs = hevx::eval::cpu::random_designs(7, 3, &Default::default());
     let cycles = vec![cycle::built_in("nycc").unwrap()];
     let whole = g.evaluate(&designs, &cycles, &opt).unwrap();
     g.max_batch = 3;

@@ -4,13 +4,13 @@
 //! verdicts for designs that cannot follow a cycle.
 
 use hevx::control::sliding::{sliding_inputs_at, sliding_solution};
+use hevx::control::ControllerKind;
 use hevx::control::{self, OptimalParams};
 use hevx::cycle::{self, Cycle};
 use hevx::design::Design;
+use hevx::eval::sim::{simulate, Summary};
 use hevx::model::road::road_tractive_force;
 use hevx::model::vehicle::{vehicle_crank_request, Demand};
-use hevx::model::Vehicle;
-use hevx::sim::{simulate, Summary};
 
 fn design(path: &str) -> Design {
     Design::from_file(std::path::Path::new(&format!(
@@ -22,8 +22,9 @@ fn design(path: &str) -> Design {
 }
 
 fn run(d: &Design, c: &Cycle, controller: &str, opt: &OptimalParams) -> Summary {
-    let mut k = control::build_with(controller, d, opt).unwrap();
-    simulate(&Vehicle::new(d), c, k.as_mut(), false).summary
+    let mut k =
+        control::build_with(controller.parse::<ControllerKind>().unwrap(), &d.rules, opt).unwrap();
+    simulate(&d.vehicle(), c, k.as_mut(), false).summary
 }
 
 /// PMP within 1 % and ECMS within 3 % of DP in fuel, both charge-sustaining within 0.001, for
@@ -123,7 +124,7 @@ fn constant_trip(speed: f64, grade: f64) -> Cycle {
 #[test]
 fn solvers_reproduce_the_analytic_sliding_solution() {
     let d = sliding_design();
-    let v = Vehicle::new(&d);
+    let v = d.vehicle();
     let speed = 22.0;
     let opt = OptimalParams {
         torques: 64,
@@ -243,8 +244,8 @@ fn pmp_window_returns_to_soc0_at_each_window_end() {
     let opt = OptimalParams::default();
     for name in ["udds", "hwfet"] {
         let c = cycle::built_in(name).unwrap();
-        let mut k = control::build_with("pmp-window", &d, &opt).unwrap();
-        let r = simulate(&Vehicle::new(&d), &c, k.as_mut(), true);
+        let mut k = control::build_with(ControllerKind::PmpWindow, &d.rules, &opt).unwrap();
+        let r = simulate(&d.vehicle(), &c, k.as_mut(), true);
         let s = &r.summary;
         assert_eq!(
             s.control.converged,
@@ -281,14 +282,14 @@ fn pmp_window_returns_to_soc0_at_each_window_end() {
 
 #[test]
 fn bulk_evaluation_equals_one_by_one() {
-    use hevx::evaluate::{evaluate_designs, random_designs, DesignRanges};
+    use hevx::eval::cpu::{evaluate_designs, random_designs, DesignRanges};
     let designs = random_designs(6, 11, &DesignRanges::default());
     let cycles = vec![
         cycle::built_in("nycc").unwrap(),
         cycle::built_in("hwfet").unwrap(),
     ];
     let opt = OptimalParams::default();
-    let recs = evaluate_designs(&designs, &cycles, "pmp", &opt).unwrap();
+    let recs = evaluate_designs(&designs, &cycles, ControllerKind::Pmp, &opt).unwrap();
     assert_eq!(recs.len(), 12);
     for r in &recs {
         let s = run(
@@ -305,8 +306,8 @@ fn bulk_evaluation_equals_one_by_one() {
             assert!(!r.feasible, "{r:?}");
         }
     }
-    // An unknown controller is rejected before any work.
-    assert!(evaluate_designs(&designs, &cycles, "magic", &opt).is_err());
+    // An unknown controller is rejected before any work (its name does not parse).
+    assert!("magic".parse::<ControllerKind>().is_err());
 }
 
 /// The cheap end of the mild-hybrid ranges, where SOC runs into its ceiling: engine 3.2 L, ISA
@@ -351,21 +352,22 @@ fn pmp_at_the_soc_ceiling_is_within_half_a_percent_of_dp() {
 /// §3).
 #[test]
 fn pmp_is_within_half_a_percent_of_dp_and_ecms_on_random_sizings() {
-    use hevx::evaluate::{random_designs, DesignRanges};
+    use hevx::eval::cpu::{random_designs, DesignRanges};
     let designs = random_designs(3, 24, &DesignRanges::default());
     let cycles = vec![
         cycle::built_in("udds").unwrap(),
         cycle::built_in("hwfet").unwrap(),
     ];
     let opt = OptimalParams::default();
-    let rows = hevx::validate::optimality_study(&designs, &cycles, &opt, 1, None).unwrap();
+    let rows =
+        hevx::analysis::validate::optimality_study(&designs, &cycles, &opt, 1, None).unwrap();
     assert_eq!(rows.len(), 6);
     for r in &rows {
         if r.pmp_converged && r.ecms_converged {
             assert!(r.pmp_fuel_kg <= r.ecms_fuel_kg, "{r:?}");
         }
     }
-    let summary = hevx::validate::summarise_optimal(&rows, opt.soc_tolerance);
+    let summary = hevx::analysis::validate::summarise_optimal(&rows, opt.soc_tolerance);
     for s in &summary {
         println!("{s:?}");
         assert!(s.pmp_converged > 0, "{s:?}");
@@ -386,7 +388,7 @@ fn pmp_is_within_half_a_percent_of_dp_and_ecms_on_random_sizings() {
 /// settled by DP.
 #[test]
 fn a_pack_whose_steps_outweigh_the_soc_band_is_settled_by_dp() {
-    use hevx::evaluate::{random_designs, DesignRanges};
+    use hevx::eval::cpu::{random_designs, DesignRanges};
     let d = random_designs(8, 24, &DesignRanges::default()).remove(7);
     assert_eq!(d.battery.strings, 1);
     assert!((d.isa.peak_power_kw - 53.63).abs() < 0.01);

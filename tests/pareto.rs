@@ -8,8 +8,9 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use hevx::evaluate::SplitMix64;
-use hevx::pareto::{filter_expr, pareto_ranks, parse_objectives, run_pareto, Objective, Sense};
+use hevx::analysis::pareto::{filter_expr, pareto_ranks, parse_objectives, Objective, Sense};
+use hevx::cli::pareto::run_pareto;
+use hevx::eval::cpu::SplitMix64;
 use polars::prelude::*;
 
 /// Independent reference: does `a` dominate `b` under the senses (better or equal in every
@@ -655,6 +656,6 @@ fn ranked_file_records_its_provenance_and_the_inputs_metadata() {
     assert_eq!(kv["pareto_input"], input.display().to_string());
     assert_eq!(kv["pareto_objectives"], objs);
     assert_eq!(kv["pareto_filter"], filter);
-    assert_eq!(kv["pareto_hevx_version"], hevx::provenance::VERSION);
-    assert_eq!(kv["pareto_hevx_commit"], hevx::provenance::COMMIT);
+    assert_eq!(kv["pareto_hevx_version"], hevx::io::provenance::VERSION);
+    assert_eq!(kv["pareto_hevx_commit"], hevx::io::provenance::COMMIT);
 }

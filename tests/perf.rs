@@ -4,12 +4,12 @@
 //! `cargo test --release --test perf -- --nocapture` prints the baseline's metrics.
 
 use hevx::design::Design;
-use hevx::model::engine::engine_max_torque;
-use hevx::model::Vehicle;
-use hevx::perf::{
+use hevx::eval::perf::{
     accel_time, max_drive_force, max_tractive_force, performance, performance_many, PerfMetrics,
     PerfParams,
 };
+use hevx::model::engine::engine_max_torque;
+use hevx::model::Vehicle;
 use hevx::units::{mph_to_mps, rpm_to_radps};
 
 const G: f64 = 9.81;
@@ -18,7 +18,7 @@ const CR: f64 = 0.010;
 const AERO: f64 = 0.36;
 
 fn base() -> Vehicle {
-    Vehicle::new(&Design::baseline())
+    Design::baseline().vehicle()
 }
 
 /// Level road load by hand, N.
@@ -257,7 +257,7 @@ fn monotone_in_the_sizing() {
     let run = |f: &dyn Fn(&mut Design)| {
         let mut d = Design::baseline();
         f(&mut d);
-        performance(&Vehicle::new(&d), &p)
+        performance(&d.vehicle(), &p)
     };
     let t = |m: &PerfMetrics| m.accel_0_60_s.unwrap();
     let b = run(&|_| {});
@@ -272,7 +272,7 @@ fn monotone_in_the_sizing() {
     // ISA removed and its mass set to the conventional one gives the conventional metrics.
     let mut conv_d = Design::baseline();
     conv_d.isa.peak_power_kw = 0.0;
-    let conv = Vehicle::new(&conv_d);
+    let conv = conv_d.vehicle();
     let mut stripped = base();
     stripped.isa.peak_power_w = 0.0;
     stripped.road.mass_kg = conv.road.mass_kg;
@@ -301,7 +301,7 @@ fn many_equals_one_by_one_and_json_names_the_columns() {
     let p = PerfParams::default();
     let many = performance_many(&designs, &p);
     for (d, m) in designs.iter().zip(&many) {
-        assert_eq!(*m, performance(&Vehicle::new(d), &p));
+        assert_eq!(*m, performance(&d.vehicle(), &p));
     }
     let json = serde_json::to_value(many[0]).unwrap();
     let mut keys: Vec<_> = json.as_object().unwrap().keys().cloned().collect();
@@ -325,7 +325,7 @@ fn many_equals_one_by_one_and_json_names_the_columns() {
         time_limit_s: 1.0,
         ..PerfParams::default()
     };
-    let m = performance(&Vehicle::new(&designs[1]), &short);
+    let m = performance(&designs[1].vehicle(), &short);
     assert!(m.accel_0_60_s.is_none());
     let j = serde_json::to_value(m).unwrap();
     assert!(j["accel_0_60_s"].is_null());
@@ -334,7 +334,7 @@ fn many_equals_one_by_one_and_json_names_the_columns() {
 #[test]
 fn perf_cli_prints_table_and_json() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("designs/baseline.toml");
-    hevx::perf::perf_cli(&path, false).unwrap();
-    hevx::perf::perf_cli(&path, true).unwrap();
-    assert!(hevx::perf::perf_cli(std::path::Path::new("no/such/design.toml"), true).is_err());
+    hevx::cli::perf::perf_cli(&path, false).unwrap();
+    hevx::cli::perf::perf_cli(&path, true).unwrap();
+    assert!(hevx::cli::perf::perf_cli(std::path::Path::new("no/such/design.toml"), true).is_err());
 }

@@ -6,7 +6,7 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-use hevx::evaluate::SplitMix64;
+use hevx::eval::cpu::SplitMix64;
 use polars::prelude::*;
 
 fn hevx(args: &[&str]) -> Output {

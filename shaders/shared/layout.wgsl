@@ -1,7 +1,7 @@
-// GPU-visible structs. Each mirrors the Rust struct of the same name in src/layout.rs
+// GPU-visible structs. Each mirrors the Rust struct of the same name in src/kernels/abi.rs
 // (#[repr(C)], Pod); every field is a 4-byte scalar so the layouts are identical.
 
-// Mirrors `DesignGpu` in src/layout.rs.
+// Mirrors `DesignGpu` in src/kernels/abi.rs.
 struct DesignGpu {
     mass_kg: f32,
     aero_n_per_mps2: f32,
@@ -61,7 +61,7 @@ struct DesignGpu {
     _pad2: f32,
 }
 
-// Mirrors `StepGpu` in src/layout.rs.
+// Mirrors `StepGpu` in src/kernels/abi.rs.
 struct StepGpu {
     dt_s: f32,
     speed_mps: f32,
@@ -69,13 +69,13 @@ struct StepGpu {
     grade: f32,
     key_off: u32,
     // The step's index in its cycle (its table's row), and where its repeats are among the
-    // steps given and how many (StepGpu::table_order in src/layout.rs).
+    // steps given and how many (StepGpu::table_order in src/kernels/abi.rs).
     row: u32,
     repeats_begin: u32,
     repeats: u32,
 }
 
-// Mirrors `SweepParamsGpu` in src/layout.rs.
+// Mirrors `SweepParamsGpu` in src/kernels/abi.rs.
 struct SweepParamsGpu {
     n_steps: u32,
     n_ratios: u32,
@@ -98,7 +98,7 @@ struct SweepParamsGpu {
     table_steps: u32,
 }
 
-// Mirrors `ProbeGpu` in src/layout.rs.
+// Mirrors `ProbeGpu` in src/kernels/abi.rs.
 struct ProbeGpu {
     design: u32,
     lambda0: f32,
@@ -108,11 +108,11 @@ struct ProbeGpu {
     costate: u32,
 }
 
-// ProbeGpu.costate values; mirror COSTATE_SOC_DEPENDENT and COSTATE_CONSTANT in src/layout.rs.
+// ProbeGpu.costate values; mirror COSTATE_SOC_DEPENDENT and COSTATE_CONSTANT in src/kernels/abi.rs.
 const COSTATE_SOC_DEPENDENT: u32 = 0u;
 const COSTATE_CONSTANT: u32 = 1u;
 
-// Mirrors `ProbeStateGpu` in src/layout.rs.
+// Mirrors `ProbeStateGpu` in src/kernels/abi.rs.
 struct ProbeStateGpu {
     soc: f32,
     lambda: f32,
@@ -128,23 +128,23 @@ const PI: f32 = 3.14159265358979;
 const INF: f32 = 3.0e38;
 // Tie band, kg/s, a candidate front is built for: it keeps every candidate within this much
 // fuel of the staircase, so ties in any band up to it are broken as over every candidate.
-// Mirrors FRONT_TIE_BAND_KG_S in src/layout.rs.
+// Mirrors FRONT_TIE_BAND_KG_S in src/kernels/abi.rs.
 const FRONT_TIE_BAND_KG_S: f32 = 1.1e-6;
 // How far above the chord of two other staircase candidates, kg/s, a candidate must lie to be
 // left out of the step's hull (see candidate_table.wgsl). Mirrors HULL_KEEP_KG_S in
-// src/layout.rs.
+// src/kernels/abi.rs.
 const HULL_KEEP_KG_S: f32 = 2e-8;
 // step_info.w = (front candidates within the band) + STEP_INFO_HULL_UNIT · (hull candidates).
-// Mirrors STEP_INFO_HULL_UNIT in src/layout.rs.
+// Mirrors STEP_INFO_HULL_UNIT in src/kernels/abi.rs.
 const STEP_INFO_HULL_UNIT: u32 = 256u;
 // Entries a row takes in the candidate table's hull area (SweepParamsGpu.hull_base). Mirrors
-// HULL_SLOT in src/layout.rs.
+// HULL_SLOT in src/kernels/abi.rs.
 const HULL_SLOT: u32 = 32u;
 // Entries kept for a step's candidate front (params.front_capacity is this). Mirrors
-// FRONT_CAPACITY in src/layout.rs.
+// FRONT_CAPACITY in src/kernels/abi.rs.
 const FRONT_CAPACITY: u32 = 224u;
 // f32 words of a step's march info (see candidate_table.wgsl). Mirrors MARCH_INFO_WORDS in
-// src/layout.rs.
+// src/kernels/abi.rs.
 const MARCH_INFO_WORDS: u32 = 8u;
 // Texels a row of a texel table (a 2-D texture laid out as a storage buffer of its texels,
 // texel e at (e mod TEXEL_ROW, e / TEXEL_ROW)). Mirrors TEXEL_ROW in src/gpu/kernel.rs.

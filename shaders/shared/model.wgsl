@@ -177,6 +177,26 @@ fn isa_torque_limits(d: DesignGpu, omega: f32, p_lo: f32, p_hi: f32) -> vec2<f32
     return vec2<f32>(lo, hi);
 }
 
+struct IsaStep {
+    torque: f32,
+    surplus: bool,
+}
+
+fn isa_step_torque(d: DesignGpu, omega: f32, p_lo: f32, p_hi: f32, driven: bool, request: f32, engine_torque: f32, charge: bool, discharge: bool) -> IsaStep {
+    var lim = vec2<f32>(0.0, 0.0);
+    if driven {
+        lim = isa_torque_limits(d, omega, p_lo, p_hi);
+    }
+    if !charge {
+        lim.x = 0.0;
+    }
+    if !discharge {
+        lim.y = 0.0;
+    }
+    let want = request - engine_torque;
+    return IsaStep(clamp(want, lim.x, lim.y), want < lim.x - 1e-6 && request > 0.0);
+}
+
 // src/model/battery.rs
 fn battery_ocv(d: DesignGpu, soc: f32) -> f32 {
     return d.bat_ocv_full_v - d.bat_ocv_slope_v * (1.0 - soc);
@@ -306,19 +326,9 @@ fn vehicle_step_at(d: DesignGpu, dm: Demand, cr: CrankRequest, soc: f32, dec: De
             feasible = false;
         }
     }
-    var lim = vec2<f32>(0.0, 0.0);
-    if driven {
-        lim = isa_torque_limits(d, w, p_lo, p_hi);
-    }
-    if !dec.isa_charge {
-        lim.x = 0.0;
-    }
-    if !dec.isa_discharge {
-        lim.y = 0.0;
-    }
-    let want = request - t_e;
-    let t_isa = clamp(want, lim.x, lim.y);
-    if want < lim.x - 1e-6 && cr.torque_crank > 0.0 {
+    let isa = isa_step_torque(d, w, p_lo, p_hi, driven, request, t_e, dec.isa_charge, dec.isa_discharge);
+    let t_isa = isa.torque;
+    if isa.surplus {
         feasible = false;
     }
     let t_c = t_e + t_isa;

@@ -186,7 +186,7 @@ pub fn unmet_time(table: &CycleCandidates, range: std::ops::Range<usize>) -> (f6
     let mut first = None;
     for k in range {
         let s = &table.steps[k];
-        if s.unmet_nm > crate::sim::UNMET_TOL_NM {
+        if s.unmet_nm > super::verdict::UNMET_TOL_NM {
             t += s.dt_s;
             first.get_or_insert(k);
         }

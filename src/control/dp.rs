@@ -172,7 +172,7 @@ impl Dp {
         let (unmet_s, first) = unmet_time(&table, 0..n);
         let mut reason = None;
         if let Some(k) = first {
-            reason = Some(crate::sim::cannot_follow_reason(
+            reason = Some(super::verdict::cannot_follow_reason(
                 unmet_s,
                 Some(cycle.time_s[k + 1]),
             ));
@@ -235,8 +235,8 @@ impl Dp {
 }
 
 impl Controller for Dp {
-    fn name(&self) -> &'static str {
-        "dp"
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::Dp
     }
 
     fn reset(&mut self, v: &Vehicle, cycle: &Cycle) {

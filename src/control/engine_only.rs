@@ -20,8 +20,8 @@ impl Default for EngineOnly {
 }
 
 impl Controller for EngineOnly {
-    fn name(&self) -> &'static str {
-        "engine-only"
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::EngineOnly
     }
 
     fn decide(&mut self, v: &Vehicle, _step: usize, d: &Demand, soc: f64) -> Choice {

@@ -12,13 +12,14 @@ pub mod pmp;
 pub mod rules;
 pub mod shooting;
 pub mod sliding;
+pub mod verdict;
 pub mod window;
 
 use crate::cycle::Cycle;
-use crate::design::Design;
 use crate::error::{HevxError, Result};
 use crate::model::cvt::cvt_ratio_grid;
 use crate::model::vehicle::{vehicle_step, Decision, Demand, Outcome, Vehicle};
+use rules::RulesParams;
 
 /// One step's choice, and a short name for the controller's state (a trace column).
 pub struct Choice {
@@ -66,8 +67,12 @@ pub struct ControllerReport {
 
 /// A causal energy-management strategy.
 pub trait Controller {
+    /// Which controller this is.
+    fn kind(&self) -> ControllerKind;
     /// Name as given on the command line.
-    fn name(&self) -> &'static str;
+    fn name(&self) -> &'static str {
+        self.kind().name()
+    }
     /// Called once before a cycle starts; optimal controllers plan over the whole cycle here.
     fn reset(&mut self, _vehicle: &Vehicle, _cycle: &Cycle) {}
     /// Chooses the control for step `step` (0-based index into `Cycle::steps`) at state of
@@ -79,36 +84,103 @@ pub trait Controller {
     }
 }
 
-/// The controllers the command line knows.
-pub const CONTROLLERS: &[&str] = &["engine-only", "rules", "pmp", "ecms", "dp", "pmp-window"];
+/// The energy-management strategies hevx knows: one name each on the command line
+/// (`--controller`), in sweep files (`controller = "…"`) and in outputs.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+#[value(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// The engine alone, no ISA (the conventional reference).
+    EngineOnly,
+    /// The rule-based controller of seed §5.1.1 with the design's `[rules]`.
+    Rules,
+    /// Pontryagin's minimum principle with a SOC-dependent co-state, shot to a
+    /// charge-sustaining end (seed §5.1.2); the constant co-state is shot beside it and the
+    /// better charge-sustaining result kept.
+    Pmp,
+    /// The equivalent consumption minimisation strategy: PMP with a constant co-state.
+    Ecms,
+    /// Dynamic programming over a SOC grid: the yardstick of the others.
+    Dp,
+    /// PMP over consecutive or receding prediction windows (seed §5.1.4).
+    PmpWindow,
+}
 
-/// Builds a controller by name with the parameters of `design` and the optimal-control
-/// settings `opt` (grids, tolerances, window).
-pub fn build_with(name: &str, design: &Design, opt: &OptimalParams) -> Result<Box<dyn Controller>> {
-    opt.validate()?;
-    match name {
-        "engine-only" => Ok(Box::new(engine_only::EngineOnly::default())),
-        "rules" => Ok(Box::new(rules::Rules::new(design.rules.clone()))),
-        "pmp" => Ok(Box::new(pmp::Pmp::new(
-            opt.clone(),
-            pmp::BatteryModel::Variable,
-        ))),
-        "ecms" => Ok(Box::new(pmp::Pmp::new(
-            opt.clone(),
-            pmp::BatteryModel::Constant,
-        ))),
-        "dp" => Ok(Box::new(dp::Dp::new(opt.clone()))),
-        "pmp-window" => Ok(Box::new(window::PmpWindow::new(opt.clone()))),
-        other => Err(HevxError::Invalid(format!(
-            "unknown controller `{other}` (known: {})",
-            CONTROLLERS.join(", ")
-        ))),
+impl ControllerKind {
+    /// Every kind, in the order help texts list them.
+    pub const ALL: [ControllerKind; 6] = [
+        ControllerKind::EngineOnly,
+        ControllerKind::Rules,
+        ControllerKind::Pmp,
+        ControllerKind::Ecms,
+        ControllerKind::Dp,
+        ControllerKind::PmpWindow,
+    ];
+
+    /// The name used on the command line, in files and in outputs.
+    pub const fn name(self) -> &'static str {
+        match self {
+            ControllerKind::EngineOnly => "engine-only",
+            ControllerKind::Rules => "rules",
+            ControllerKind::Pmp => "pmp",
+            ControllerKind::Ecms => "ecms",
+            ControllerKind::Dp => "dp",
+            ControllerKind::PmpWindow => "pmp-window",
+        }
+    }
+
+    /// Whether the controller plans over the whole cycle toward a charge-sustaining end
+    /// (and so reports a co-state, convergence and a reason when it cannot).
+    pub fn optimal(self) -> bool {
+        !matches!(self, ControllerKind::EngineOnly | ControllerKind::Rules)
     }
 }
 
-/// Builds a controller by name with default optimal-control settings.
-pub fn build(name: &str, design: &Design) -> Result<Box<dyn Controller>> {
-    build_with(name, design, &OptimalParams::default())
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for ControllerKind {
+    type Err = HevxError;
+    fn from_str(s: &str) -> Result<Self> {
+        ControllerKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                let known: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
+                HevxError::Invalid(format!(
+                    "unknown controller `{s}` (known: {})",
+                    known.join(", ")
+                ))
+            })
+    }
+}
+
+/// Builds a controller of `kind` with the rule-based controller's parameters `rules` (a design's
+/// `[rules]`) and the optimal-control settings `opt` (grids, tolerances, window).
+pub fn build_with(
+    kind: ControllerKind,
+    rules: &RulesParams,
+    opt: &OptimalParams,
+) -> Result<Box<dyn Controller>> {
+    opt.validate()?;
+    Ok(match kind {
+        ControllerKind::EngineOnly => Box::new(engine_only::EngineOnly::default()),
+        ControllerKind::Rules => Box::new(rules::Rules::new(rules.clone())),
+        ControllerKind::Pmp => Box::new(pmp::Pmp::new(opt.clone(), pmp::BatteryModel::Variable)),
+        ControllerKind::Ecms => Box::new(pmp::Pmp::new(opt.clone(), pmp::BatteryModel::Constant)),
+        ControllerKind::Dp => Box::new(dp::Dp::new(opt.clone())),
+        ControllerKind::PmpWindow => Box::new(window::PmpWindow::new(opt.clone())),
+    })
+}
+
+/// Builds a controller of `kind` with default optimal-control settings.
+pub fn build(kind: ControllerKind, rules: &RulesParams) -> Result<Box<dyn Controller>> {
+    build_with(kind, rules, &OptimalParams::default())
 }
 
 /// Settings of the optimal controllers (`pmp`, `ecms`, `dp`, `pmp-window`).
@@ -195,7 +267,7 @@ impl OptimalParams {
             };
             Err(HevxError::Invalid(format!(
                 "{name} = {}: {why}",
-                crate::design::show(v)
+                crate::check::show(v)
             )))
         };
         if self.ratios < 1 {

@@ -32,7 +32,7 @@ use std::sync::Arc;
 use super::candidates::{cycle_candidates, unmet_time, CycleCandidates, StepCandidates};
 use super::dp::Dp;
 use super::shooting::Shooter;
-use super::{Choice, Controller, ControllerReport, OptimalParams};
+use super::{Choice, Controller, ControllerKind, ControllerReport, OptimalParams};
 use crate::cycle::Cycle;
 use crate::model::battery::{
     battery_current, battery_current_dsoc, battery_ocv, battery_resistance, Battery,
@@ -46,6 +46,16 @@ pub enum BatteryModel {
     Variable,
     /// U_o, R_i frozen at SOC(0), λ constant (`ecms`).
     Constant,
+}
+
+impl BatteryModel {
+    /// The controller that uses this co-state model alone.
+    pub const fn kind(self) -> ControllerKind {
+        match self {
+            BatteryModel::Variable => ControllerKind::Pmp,
+            BatteryModel::Constant => ControllerKind::Ecms,
+        }
+    }
 }
 
 /// The battery as the Hamiltonian sees it at one SOC.
@@ -386,8 +396,8 @@ pub fn shot_report(
     let (unmet_s, first) = unmet_time(table, range);
     let mut reason = shot.reason.clone();
     if let Some(k) = first {
-        let follow = crate::sim::cannot_follow_reason(unmet_s, Some(cycle.time_s[k + 1]));
-        reason = Some(crate::sim::reason_before(follow, reason));
+        let follow = super::verdict::cannot_follow_reason(unmet_s, Some(cycle.time_s[k + 1]));
+        reason = Some(super::verdict::reason_before(follow, reason));
     }
     ControllerReport {
         lambda0: Some(shot.lambda0),
@@ -489,7 +499,7 @@ pub const DP_SETTLE_MISS_TOLERANCES: f64 = 5.0;
 /// found, so that DP should settle it (the caller also asks that the design follows the cycle):
 ///
 /// - one converged, the other not, and the one that missed the band burns, SOC-corrected
-///   (`crate::sim::soc_corrected_fuel_kg`), more than [`DP_SETTLE_GAP`] less fuel; or
+///   (`super::verdict::soc_corrected_fuel_kg`), more than [`DP_SETTLE_GAP`] less fuel; or
 /// - neither converged, and the nearer ended within [`DP_SETTLE_MISS_TOLERANCES`] tolerances.
 ///
 /// Both come of a pack so small that one step's engine-on/off choice moves SOC by more than the
@@ -511,19 +521,17 @@ pub fn dp_should_settle(var: &Shot, con: &Shot, v: &Vehicle, soc_target: f64, to
     let b = &v.battery;
     let stored =
         crate::model::battery::battery_stored_energy_change_j(b, soc_target, miss.soc_final);
-    let corrected = crate::sim::soc_corrected_fuel_kg(miss.fuel_kg, stored, v.engine.lhv_j_per_kg);
+    let corrected =
+        super::verdict::soc_corrected_fuel_kg(miss.fuel_kg, stored, v.engine.lhv_j_per_kg);
     corrected < hit.fuel_kg * (1.0 - DP_SETTLE_GAP)
 }
 
 /// The `costate_model` of a `pmp` result that DP settled ([`dp_should_settle`]).
-pub const DP_SETTLED: &str = "dp";
+pub const DP_SETTLED: &str = ControllerKind::Dp.name();
 
 /// The name a co-state model is reported by: that of the controller that uses it alone.
 pub fn costate_model_name(m: BatteryModel) -> &'static str {
-    match m {
-        BatteryModel::Variable => "pmp",
-        BatteryModel::Constant => "ecms",
-    }
+    m.kind().name()
 }
 
 /// One step of a PMP controller: the least-H candidate at (`soc`, `*lambda`) applied, and the
@@ -576,11 +584,8 @@ pub fn pmp_step_choice(
 }
 
 impl Controller for Pmp {
-    fn name(&self) -> &'static str {
-        match self.model {
-            BatteryModel::Variable => "pmp",
-            BatteryModel::Constant => "ecms",
-        }
+    fn kind(&self) -> ControllerKind {
+        self.model.kind()
     }
 
     fn reset(&mut self, v: &Vehicle, cycle: &Cycle) {

@@ -18,8 +18,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{best_over_ratios, Choice, Controller};
+use crate::check::Range;
 use crate::cycle::Cycle;
-use crate::design::Range;
 use crate::model::battery::battery_power_limits;
 use crate::model::engine::engine_max_torque;
 use crate::model::isa::isa_torque_limits;
@@ -135,8 +135,8 @@ pub fn engine_peak_power(v: &Vehicle) -> f64 {
 }
 
 impl Controller for Rules {
-    fn name(&self) -> &'static str {
-        "rules"
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::Rules
     }
 
     fn reset(&mut self, v: &Vehicle, _cycle: &Cycle) {

@@ -48,8 +48,8 @@ fn step_at(cycle: &Cycle, t: f64) -> usize {
 }
 
 impl Controller for PmpWindow {
-    fn name(&self) -> &'static str {
-        "pmp-window"
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::PmpWindow
     }
 
     fn reset(&mut self, v: &Vehicle, cycle: &Cycle) {

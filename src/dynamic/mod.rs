@@ -69,7 +69,6 @@
 //! `supervisor`, `integrator`, `limits`); [`read_design`] reads it beside the design.
 
 pub mod brake;
-pub mod cli;
 pub mod cvt;
 pub mod driver;
 pub mod driveshaft;
@@ -88,7 +87,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::design::{Design, Range};
+use crate::check::Range;
+use crate::design::Design;
 use crate::error::{HevxError, Result};
 
 pub use sim::{drive, DriveOptions, DriveResult, DriveSummary};

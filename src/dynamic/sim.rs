@@ -13,11 +13,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::control;
+use crate::control::{self, ControllerKind};
 use crate::design::Design;
 use crate::error::{HevxError, Result};
+use crate::io::trace::{ColumnData, Table};
 use crate::model::road::road_resistance_force;
-use crate::trace::{ColumnData, Table};
 use crate::units::{mph_to_mps, mps_to_mph, L_PER_GAL, M_PER_MI};
 
 use super::engine::{air_request_for_torque, cylinder_air_flow};
@@ -62,8 +62,8 @@ impl Default for IntegratorParams {
 /// How to run a scenario.
 #[derive(Debug, Clone)]
 pub struct DriveOptions {
-    /// A causal quasi-static controller: `engine-only` or `rules`.
-    pub controller: String,
+    /// A causal quasi-static controller: one of [`DRIVE_CONTROLLERS`].
+    pub controller: ControllerKind,
     pub limits: RateLimits,
     /// The weighting of the headline RMS/VDV/MTVV.
     pub weighting: Weighting,
@@ -73,7 +73,7 @@ pub struct DriveOptions {
 impl Default for DriveOptions {
     fn default() -> Self {
         DriveOptions {
-            controller: "rules".into(),
+            controller: ControllerKind::Rules,
             limits: RateLimits::default(),
             weighting: Weighting::Wd,
             keep_trace: false,
@@ -82,7 +82,8 @@ impl Default for DriveOptions {
 }
 
 /// Controllers that can run at the supervisor's control rate.
-pub const DRIVE_CONTROLLERS: [&str; 2] = ["engine-only", "rules"];
+pub const DRIVE_CONTROLLERS: [ControllerKind; 2] =
+    [ControllerKind::EngineOnly, ControllerKind::Rules];
 
 /// One trace row (at the trace period).
 #[derive(Debug, Clone, Serialize)]
@@ -132,7 +133,7 @@ pub struct DynTraceRow {
 pub struct DriveSummary {
     pub design: String,
     pub scenario: String,
-    pub controller: String,
+    pub controller: ControllerKind,
     /// Rate limits in force ("none" for the baseline).
     pub limits: String,
     pub step_s: f64,
@@ -244,18 +245,19 @@ pub fn drive(
     scenario: &Scenario,
     opts: &DriveOptions,
 ) -> Result<DriveResult> {
-    if !DRIVE_CONTROLLERS.contains(&opts.controller.as_str()) {
+    if !DRIVE_CONTROLLERS.contains(&opts.controller) {
+        let known: Vec<&str> = DRIVE_CONTROLLERS.iter().map(|k| k.name()).collect();
         return Err(HevxError::Invalid(format!(
             "controller `{}` cannot drive the dynamic model (it plans over a whole cycle at 1 s \
              steps); use one of: {}",
             opts.controller,
-            DRIVE_CONTROLLERS.join(", ")
+            known.join(", ")
         )));
     }
     p.validate()?;
     opts.limits.validate()?;
     let v = DynVehicle::new(design, p);
-    let ctrl = control::build(&opts.controller, design)?;
+    let ctrl = control::build(opts.controller, &design.rules)?;
     let ip = &p.integrator;
     let h = ip.step_s;
     let ctrl_dt = p.supervisor.control_period_s;
@@ -271,7 +273,7 @@ pub fn drive(
     // vehicle, one driven by `engine-only` (whose engine never stops), or a manoeuvre without the
     // ISA (which could not crank it) with the engine idling in neutral.
     let hybrid =
-        v.qs.isa.present() && !scenario.isa_off && opts.controller.as_str() != "engine-only";
+        v.qs.isa.present() && !scenario.isa_off && opts.controller != ControllerKind::EngineOnly;
     let mut s = v.initial_state(!hybrid);
     let mut disc = Discrete {
         tc: if hybrid {
@@ -590,7 +592,7 @@ fn summarise(
     let mpg = |l: f64| (l > 0.0).then(|| miles / (l / L_PER_GAL));
     let delta_e = x[ix::E_BATT];
     let stored = x[ix::E_CHEM];
-    let corrected = crate::sim::soc_corrected_fuel_kg(fuel_kg, stored, e.lhv_j_per_kg);
+    let corrected = crate::control::verdict::soc_corrected_fuel_kg(fuel_kg, stored, e.lhv_j_per_kg);
     let t = &rec.time_s;
     let vv = &rec.speed_mps;
     let g = v.qs.road.gravity_m_s2;
@@ -678,7 +680,7 @@ fn summarise(
     DriveSummary {
         design: design.label().to_string(),
         scenario: scenario.name.clone(),
-        controller: opts.controller.clone(),
+        controller: opts.controller,
         limits: opts.limits.label(),
         step_s: h,
         duration_s: duration,

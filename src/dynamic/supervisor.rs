@@ -787,7 +787,7 @@ mod tests {
         // At 30 m/s with the ISA off the best locked ratio puts the engine near its power peak:
         // F ≈ P_max·η_cvt·η_fd/V. P_max of the Willans full-load curve ≈ 119 kW (6000 rev/min),
         // but a ratio grid of 40 may land slightly off the peak: within 2 %.
-        let qs = Vehicle::new(&Design::baseline());
+        let qs = Design::baseline().vehicle();
         let f = max_wheel_force(&qs, 30.0, false, 0.7, 400);
         let w = 6000.0 * std::f64::consts::PI / 30.0;
         let p = engine_max_torque(&qs.engine, w) * w;

@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use crate::design::Design;
 use crate::error::Result;
-use crate::trace::{ColumnData, Table};
+use crate::io::trace::{ColumnData, Table};
 
 use super::manoeuvre::Scenario;
 use super::metrics::Weighting;
@@ -163,7 +163,7 @@ pub struct LimitRun {
 pub fn rate_limit_table(
     design: &Design,
     params: &DynamicParams,
-    controller: &str,
+    controller: crate::control::ControllerKind,
     weighting: Weighting,
 ) -> Result<Vec<LimitRun>> {
     let scenario = Scenario::manoeuvre("hard-accel")?;
@@ -171,7 +171,7 @@ pub fn rate_limit_table(
         .into_par_iter()
         .map(|(row, limits)| {
             let opts = DriveOptions {
-                controller: controller.to_string(),
+                controller,
                 limits: limits.clone(),
                 weighting,
                 keep_trace: false,

@@ -190,7 +190,7 @@ pub struct DynVehicle {
 
 impl DynVehicle {
     pub fn new(d: &Design, p: &DynamicParams) -> DynVehicle {
-        let qs = Vehicle::new(d);
+        let qs = d.vehicle();
         DynVehicle {
             engine: DynEngine::new(&qs.engine, &p.engine),
             isa_tau: p.isa.time_constant_s,

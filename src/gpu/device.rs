@@ -97,6 +97,12 @@ pub enum GpuError {
     },
 }
 
+impl From<GpuError> for crate::HevxError {
+    fn from(e: GpuError) -> Self {
+        crate::HevxError::Gpu(Box::new(e))
+    }
+}
+
 /// Which adapter to use: the backends, an optional name filter and whether to force the
 /// software fallback adapter.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]

@@ -410,6 +410,38 @@ impl ComputeKernel {
         Self::with_constants(ctx, label, wgsl_source, entry_point, bindings, &[])
     }
 
+    /// [`ComputeKernel::with_constants`] with the bindings read from the shader itself
+    /// ([`crate::gpu::shader::reflect`]): a kernel's bindings are written once, in its WGSL.
+    /// Returns the kernel and its entry point's interface (bindings and workgroup size).
+    ///
+    /// # Errors
+    /// [`GpuError::Shader`] when the source does not parse or its bindings cannot be read,
+    /// and as [`ComputeKernel::with_constants`].
+    pub fn reflected(
+        ctx: &GpuContext,
+        label: &str,
+        wgsl_source: &str,
+        entry_point: &str,
+        constants: &[(&str, f64)],
+    ) -> Result<(Self, crate::gpu::shader::KernelInterface), GpuError> {
+        let shader_err = |message: String| GpuError::Shader {
+            label: label.to_string(),
+            message,
+        };
+        let module = naga::front::wgsl::parse_str(wgsl_source)
+            .map_err(|e| shader_err(e.emit_to_string_with_path(wgsl_source, label)))?;
+        let iface = crate::gpu::shader::reflect(&module, entry_point).map_err(shader_err)?;
+        let kernel = Self::with_constants(
+            ctx,
+            label,
+            wgsl_source,
+            entry_point,
+            &iface.bindings,
+            constants,
+        )?;
+        Ok((kernel, iface))
+    }
+
     /// [`ComputeKernel::new`] with values for the shader's pipeline-overridable constants
     /// (`override` declarations, by name), such as a workgroup size chosen for the adapter.
     pub fn with_constants(

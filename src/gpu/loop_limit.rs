@@ -1,7 +1,7 @@
 //! Whether the adapter ends a shader's loops early. llvmpipe up to Mesa 22.3 (Debian 12's own
 //! lavapipe) ends an invocation's loops after 65 535 iterations in all, silently; Mesa 25.0's
-//! (bookworm-backports) and GPUs run them out. [`crate::backend::GpuSweep`] asks once, at
-//! start, and sizes the march's loop budget by the answer: [`crate::layout::LOOP_BUDGET`] a
+//! (bookworm-backports) and GPUs run them out. [`crate::eval::gpu::GpuSweep`] asks once, at
+//! start, and sizes the march's loop budget by the answer: [`crate::kernels::pmp_sweep::LOOP_BUDGET`] a
 //! dispatch where loops end early, a whole cycle a dispatch where they do not.
 
 use super::device::{GpuContext, GpuError};

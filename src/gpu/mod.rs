@@ -20,7 +20,6 @@
 //! # const WGSL: &str = "";
 //! ```
 
-pub mod cli;
 pub mod device;
 pub mod kernel;
 pub mod loop_limit;

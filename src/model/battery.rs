@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::design::Range;
+use crate::check::Range;
 
 /// `[battery]` section of a design file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

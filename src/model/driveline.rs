@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::cvt::Cvt;
 use super::final_drive::FinalDrive;
 use super::torque_converter::TorqueConverter;
-use crate::design::Range;
+use crate::check::Range;
 use crate::units::RADPS_PER_RPM;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

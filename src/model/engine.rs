@@ -10,7 +10,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::design::Range;
+use crate::check::Range;
 use crate::units::{M3_PER_L, PA_PER_BAR, RADPS_PER_RPM};
 
 /// `[engine]` section of a design file.

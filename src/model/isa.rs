@@ -9,7 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::design::Range;
+use crate::check::Range;
 use crate::units::RADPS_PER_RPM;
 
 /// `[isa]` section of a design file.
@@ -163,6 +163,38 @@ pub fn isa_torque_limits(m: &Isa, omega: f64, p_batt_min: f64, p_batt_max: f64) 
     // Generating: e·T·ω + loss ≥ p_min − aux.
     let lo = ((p_batt_min - m.aux_power_w - loss) / (m.efficiency * omega)).clamp(-tmax, 0.0);
     (lo, hi)
+}
+
+/// The ISA's torque in one step (seed Table 5.1): what the crankshaft request `request` asks
+/// beyond the engine's `engine_torque`, within [`isa_torque_limits`] at ω with the battery's
+/// terminal-power limits `(p_lo, p_hi)`, each side only where the decision allows it
+/// (`charge`, `discharge`). Returns the ISA torque and whether the engine gives more than the
+/// request plus what the ISA can absorb (a driving request the step cannot balance).
+#[allow(clippy::too_many_arguments)]
+pub fn isa_step_torque(
+    m: &Isa,
+    omega: f64,
+    limits: (f64, f64),
+    driven: bool,
+    request: f64,
+    engine_torque: f64,
+    charge: bool,
+    discharge: bool,
+) -> (f64, bool) {
+    let (mut lo, mut hi) = if driven {
+        isa_torque_limits(m, omega, limits.0, limits.1)
+    } else {
+        (0.0, 0.0)
+    };
+    if !charge {
+        lo = 0.0;
+    }
+    if !discharge {
+        hi = 0.0;
+    }
+    let want = request - engine_torque;
+    // min then max, not `f64::clamp`, which panics where lo > hi.
+    (want.min(hi).max(lo), want < lo - 1e-9 && request > 0.0)
 }
 
 #[cfg(test)]

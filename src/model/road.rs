@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::design::Range;
+use crate::check::Range;
 
 /// `[vehicle]` section of a design file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,4 +1,4 @@
-//! The vehicle assembled from a [`Design`], and one quasi-static step of its drivetrain
+//! The vehicle assembled from its components' parameters, and one quasi-static step of its drivetrain
 //! (`docs/model.md` §2–7): from the cycle's demand at the wheels back to the crankshaft for a chosen
 //! CVT ratio, then forward from a chosen engine torque through the ISA, battery, torque
 //! converter, CVT and final drive to the wheels, with friction brakes for what is left.
@@ -8,20 +8,22 @@
 
 use serde::Serialize;
 
-use super::battery::{battery_current, battery_power_limits, battery_soc_rate, Battery};
+use super::battery::{
+    battery_current, battery_power_limits, battery_soc_rate, Battery, BatteryParams,
+};
 use super::cvt::{cvt_primary_speed, cvt_primary_torque, cvt_secondary_torque, Cvt};
-use super::engine::{engine_fuel_rate, engine_max_torque, engine_min_torque, Engine};
+use super::driveline::DrivelineParams;
+use super::engine::{engine_fuel_rate, engine_max_torque, engine_min_torque, Engine, EngineParams};
 use super::final_drive::{
     final_drive_input_speed, final_drive_input_torque, final_drive_output_torque, FinalDrive,
 };
-use super::isa::{isa_electrical_power, isa_torque_limits, Isa};
+use super::isa::{isa_electrical_power, isa_step_torque, Isa, IsaParams};
 use super::mass::{mass_breakdown, MassBreakdown};
-use super::road::{road_tractive_force, road_wheel_speed, road_wheel_torque, Road};
+use super::road::{road_tractive_force, road_wheel_speed, road_wheel_torque, Road, VehicleParams};
 use super::torque_converter::{
     torque_converter_open_torques, torque_converter_pump_speed, TcState, TorqueConverter,
 };
 use crate::cycle::Step;
-use crate::design::Design;
 
 /// Every component of one design, in SI.
 #[derive(Debug, Clone)]
@@ -38,19 +40,27 @@ pub struct Vehicle {
 }
 
 impl Vehicle {
-    pub fn new(d: &Design) -> Vehicle {
-        let mass = mass_breakdown(&d.vehicle, &d.engine, &d.isa, &d.battery);
-        let engine = Engine::new(&d.engine);
+    /// Assembles the vehicle from its components' parameters (a design file's sections).
+    pub fn assemble(
+        name: &str,
+        vehicle: &VehicleParams,
+        engine: &EngineParams,
+        isa: &IsaParams,
+        battery: &BatteryParams,
+        driveline: &DrivelineParams,
+    ) -> Vehicle {
+        let mass = mass_breakdown(vehicle, engine, isa, battery);
+        let eng = Engine::new(engine);
         Vehicle {
-            name: d.label().to_string(),
+            name: name.to_string(),
             mass,
-            road: Road::new(&d.vehicle, mass.total_kg),
-            final_drive: d.driveline.final_drive(),
-            cvt: d.driveline.cvt(),
-            torque_converter: d.driveline.torque_converter(),
-            isa: Isa::new(&d.isa, engine.omega_max),
-            engine,
-            battery: Battery::new(&d.battery),
+            road: Road::new(vehicle, mass.total_kg),
+            final_drive: driveline.final_drive(),
+            cvt: driveline.cvt(),
+            torque_converter: driveline.torque_converter(),
+            isa: Isa::new(isa, eng.omega_max),
+            engine: eng,
+            battery: Battery::new(battery),
         }
     }
 }
@@ -296,21 +306,17 @@ pub fn vehicle_step_at(
     }
 
     // ISA within its envelope and the battery's power limits.
-    let (p_lo, p_hi) = limits;
-    let (mut t_lo, mut t_hi) = if driven {
-        isa_torque_limits(&v.isa, w, p_lo, p_hi)
-    } else {
-        (0.0, 0.0)
-    };
-    if !dec.isa_charge {
-        t_lo = 0.0;
-    }
-    if !dec.isa_discharge {
-        t_hi = 0.0;
-    }
-    let want = request - torque_engine;
-    let torque_isa = clamp(want, t_lo, t_hi);
-    if want < t_lo - 1e-9 && cr.torque_crank > 0.0 {
+    let (torque_isa, surplus) = isa_step_torque(
+        &v.isa,
+        w,
+        limits,
+        driven,
+        request,
+        torque_engine,
+        dec.isa_charge,
+        dec.isa_discharge,
+    );
+    if surplus {
         // The engine makes more than the request plus what the ISA can absorb.
         feasible = false;
     }

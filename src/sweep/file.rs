@@ -23,11 +23,11 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::control::OptimalParams;
+use crate::control::{ControllerKind, OptimalParams};
 use crate::cycle::{self, Cycle};
 use crate::design::Design;
 use crate::error::{HevxError, Result};
-use crate::evaluate::SplitMix64;
+use crate::eval::cpu::SplitMix64;
 
 /// The most designs one sweep may hold. Above it a sweep is refused with its count: split the
 /// space into several sweep files (each is its own fingerprint, merge and front). At the GPU
@@ -81,7 +81,7 @@ pub struct SweepFile {
 }
 
 fn default_controller() -> String {
-    "pmp".into()
+    ControllerKind::Pmp.name().into()
 }
 fn default_sampling() -> String {
     "grid".into()
@@ -101,7 +101,7 @@ pub struct Sweep {
     pub text: String,
     pub base: Design,
     pub cycles: Vec<Cycle>,
-    pub controller: String,
+    pub controller: ControllerKind,
     pub control: OptimalParams,
     /// (dotted key, values) in file order.
     pub axes: Vec<(String, Vec<f64>)>,
@@ -156,13 +156,16 @@ impl Sweep {
                     .map_err(|e| err(path, "cycles", format!("value \"{c}\": {e}")))
             })
             .collect::<Result<Vec<_>>>()?;
-        crate::control::build_with(&file.controller, &base, &file.control).map_err(|e| {
+        let controller: ControllerKind = file.controller.parse().map_err(|e| {
             err(
                 path,
                 "controller",
                 format!("value \"{}\": {e}", file.controller),
             )
         })?;
+        file.control
+            .validate()
+            .map_err(|e| err(path, "control", e.to_string()))?;
         if file.chunk_designs == 0 {
             return Err(err(path, "chunk_designs", "value 0: must be at least 1"));
         }
@@ -251,7 +254,7 @@ impl Sweep {
             text,
             base,
             cycles,
-            controller: file.controller,
+            controller,
             control: file.control,
             axes,
             sampling,

@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 
-use crate::perf::PerfParams;
+use crate::eval::perf::PerfParams;
 
 use super::Sweep;
 
@@ -46,7 +46,7 @@ impl Fingerprint {
         inputs.insert("control".into(), hash_hex(control.as_bytes()));
         let perf = serde_json::to_string(perf).unwrap_or_default();
         inputs.insert("performance".into(), hash_hex(perf.as_bytes()));
-        inputs.insert("hevx".into(), crate::provenance::label());
+        inputs.insert("hevx".into(), crate::io::provenance::label());
         Fingerprint { inputs }
     }
 

@@ -250,7 +250,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
     let meta: Vec<(String, String)> = [
         ("hevx_version", first.hevx_version.clone()),
         ("hevx_commit", first.hevx_commit.clone()),
-        ("merged_by", crate::provenance::label()),
+        ("merged_by", crate::io::provenance::label()),
         ("fingerprint", first.fingerprint.clone()),
         ("fingerprint_inputs", first.fingerprint_inputs.to_json()),
         ("sweep_file", first.sweep_file.clone()),
@@ -267,7 +267,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
     .collect();
-    crate::trace::atomic_write(out, |f| {
+    crate::io::trace::atomic_write(out, |f| {
         let kv = Some(KeyValueMetadata::from_static(meta.clone()));
         ParquetWriter::new(f)
             .with_key_value_metadata(kv)

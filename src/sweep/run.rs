@@ -10,11 +10,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use crate::backend::{Backend, Evaluator};
 use crate::error::{HevxError, Result};
+use crate::eval::perf::PerfParams;
+use crate::eval::{Backend, Evaluator};
 use crate::gpu::device::AdapterChoice;
-use crate::perf::PerfParams;
-use crate::trace::write_table_with_metadata;
+use crate::io::trace::write_table_with_metadata;
 
 use super::fingerprint::{hash_hex, Fingerprint};
 use super::shard::{shard_of_name, Shard};
@@ -121,7 +121,9 @@ pub fn read_manifest(path: &Path) -> Result<Manifest> {
 fn write_manifest(path: &Path, m: &Manifest, create_new: bool) -> Result<()> {
     let text = serde_json::to_string_pretty(m).expect("a manifest serialises");
     if !create_new {
-        return crate::trace::atomic_write(path, |f| std::io::Write::write_all(f, text.as_bytes()));
+        return crate::io::trace::atomic_write(path, |f| {
+            std::io::Write::write_all(f, text.as_bytes())
+        });
     }
     // Created complete and only if absent: written aside, then hard-linked into place.
     let dir = path.parent().unwrap_or(Path::new("."));
@@ -312,8 +314,8 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
     } else {
         let m = Manifest {
             format: MANIFEST_FORMAT.into(),
-            hevx_version: crate::provenance::VERSION.into(),
-            hevx_commit: crate::provenance::COMMIT.into(),
+            hevx_version: crate::io::provenance::VERSION.into(),
+            hevx_commit: crate::io::provenance::COMMIT.into(),
             sweep_file: sweep.path.display().to_string(),
             fingerprint: fingerprint.clone(),
             fingerprint_inputs: fp.clone(),
@@ -322,7 +324,7 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
             shard_number: shard.index + 1,
             shard_count: shard.count,
             cycles: sweep.cycles.iter().map(|c| c.name.clone()).collect(),
-            controller: sweep.controller.clone(),
+            controller: sweep.controller.name().into(),
             parts: BTreeMap::new(),
         };
         write_manifest(&mpath, &m, true)?;
@@ -377,16 +379,16 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
             .map(|&id| sweep.design(id))
             .collect::<Result<Vec<_>>>()?;
         if evaluator.is_none() {
-            evaluator = Some(Evaluator::open(o.backend, &o.choice, &sweep.controller)?);
+            evaluator = Some(Evaluator::open(o.backend, &o.choice, sweep.controller)?);
         }
         let (records, label) = evaluator.as_ref().expect("opened").evaluate(
             &chunk_designs,
             &sweep.cycles,
-            &sweep.controller,
+            sweep.controller,
             &sweep.control,
         )?;
         backend_label = label.clone();
-        let perf = crate::perf::performance_many(&chunk_designs, &perf_params);
+        let perf = crate::eval::perf::performance_many(&chunk_designs, &perf_params);
         let table = chunk_table(sweep, &ids, &chunk_designs, &records, &perf);
         let meta = part_metadata(sweep, &fp, o.backend, &label, shard, chunk);
         write_table_with_metadata(&table, &part_path, &meta)?;
@@ -444,8 +446,8 @@ fn part_metadata(
         .map(|d| d.as_secs())
         .unwrap_or(0);
     [
-        ("hevx_version", crate::provenance::VERSION.to_string()),
-        ("hevx_commit", crate::provenance::COMMIT.to_string()),
+        ("hevx_version", crate::io::provenance::VERSION.to_string()),
+        ("hevx_commit", crate::io::provenance::COMMIT.to_string()),
         ("fingerprint", fp.hash()),
         ("fingerprint_inputs", fp.to_json()),
         ("sweep_file", sweep.path.display().to_string()),

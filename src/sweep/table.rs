@@ -2,13 +2,13 @@
 //! per-cycle results (raw and SOC-corrected), the EPA combination, the performance metrics
 //! and the verdict. Units are in every column name.
 
+use crate::control::verdict::soc_corrected_fuel_kg;
 use crate::design::Design;
-use crate::evaluate::EvalRecord;
+use crate::eval::cpu::EvalRecord;
+use crate::eval::perf::PerfMetrics;
+use crate::io::trace::{ColumnData, Table};
 use crate::model::battery::battery_stored_energy_change_j;
 use crate::model::Vehicle;
-use crate::perf::PerfMetrics;
-use crate::sim::soc_corrected_fuel_kg;
-use crate::trace::{ColumnData, Table};
 
 use super::{axis_column, base_value, Sweep};
 
@@ -64,7 +64,7 @@ pub fn chunk_table(
         ),
     ));
     let rec = |i: usize, c: usize| &records[i * nc + c];
-    let vehicles: Vec<Vehicle> = designs.iter().map(Vehicle::new).collect();
+    let vehicles: Vec<Vehicle> = designs.iter().map(Design::vehicle).collect();
     // Fuel and economy with the SOC change charged as fuel (seed eq 3.2), for comparing
     // designs that end at different SOCs within the charge-sustaining band.
     let corrected = |i: usize, c: usize| -> (f64, Option<f64>) {

@@ -255,7 +255,7 @@ mod tests {
 
     #[test]
     fn fast_paths_agree_with_brute_force() {
-        let mut rng = crate::evaluate::SplitMix64(7);
+        let mut rng = crate::eval::cpu::SplitMix64(7);
         for k in 1..=5 {
             for n in [0usize, 1, 2, 7, 150] {
                 let pts: Vec<f64> = (0..n * k)
@@ -276,7 +276,7 @@ mod tests {
     #[test]
     fn two_objective_path_equals_general_path() {
         // The general algorithm on (x, y) with a constant third objective is the 2-D answer.
-        let mut rng = crate::evaluate::SplitMix64(11);
+        let mut rng = crate::eval::cpu::SplitMix64(11);
         let pts: Vec<f64> = (0..800).map(|_| (rng.next_f64() * 9.0).floor()).collect();
         let three: Vec<f64> = pts.chunks(2).flat_map(|c| [c[0], c[1], 1.0]).collect();
         assert_eq!(non_dominated_ranks(&pts, 2), non_dominated_ranks(&three, 3));

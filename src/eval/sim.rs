@@ -4,44 +4,14 @@
 use serde::Serialize;
 
 use crate::control::candidates::key_off_decision;
-use crate::control::{Choice, Controller, ControllerReport};
+use crate::control::verdict::{soc_corrected_fuel_kg, CHARGE_SUSTAINING_TOL, UNMET_TOL_NM};
+use crate::control::{Choice, Controller, ControllerKind, ControllerReport};
 use crate::cycle::{Cycle, Step};
 use crate::model::battery::{battery_ocv, battery_resistance};
 use crate::model::torque_converter::TcState;
 use crate::model::vehicle::{vehicle_demand, vehicle_step, Outcome, Vehicle};
 use crate::units::{radps_to_rpm, J_PER_KWH, L_PER_GAL, MPS_PER_KMH, M_PER_MI};
 
-/// SAE J1711 charge-balance tolerance on |ΔE/E_fuel|.
-pub const CHARGE_SUSTAINING_TOL: f64 = 0.01;
-/// Efficiency assumed for turning fuel into stored charge in the SOC correction (engine 30 % ×
-/// generator 90 %, `docs/model.md` §8).
-pub const SOC_CORRECTION_EFFICIENCY: f64 = 0.27;
-/// Fuel with the battery's stored-energy change `stored_j` (> 0 discharged) charged as the fuel
-/// that would restore it at [`SOC_CORRECTION_EFFICIENCY`] (seed eq 3.2), kg.
-pub fn soc_corrected_fuel_kg(fuel_kg: f64, stored_j: f64, lhv_j_per_kg: f64) -> f64 {
-    fuel_kg + stored_j / (SOC_CORRECTION_EFFICIENCY * lhv_j_per_kg)
-}
-/// Wheel torque left unmet below which a step still counts as following the cycle, N·m.
-pub const UNMET_TOL_NM: f64 = 0.5;
-
-/// Why a result does not count: `unmet_s` seconds of the cycle's demand beyond the engine and
-/// ISA, the first at `first_t_s` where known. Every controller and backend says it so.
-pub fn cannot_follow_reason(unmet_s: f64, first_t_s: Option<f64>) -> String {
-    match first_t_s {
-        Some(t) => format!(
-            "cannot follow the cycle: {unmet_s:.0} s of demand beyond the engine and ISA (first at t = {t:.0} s)"
-        ),
-        None => format!("cannot follow the cycle: {unmet_s:.0} s of demand beyond the engine and ISA"),
-    }
-}
-
-/// `first` joined before the reason already given, if any ("first; reason").
-pub fn reason_before(first: String, reason: Option<String>) -> String {
-    match reason {
-        Some(r) => format!("{first}; {r}"),
-        None => first,
-    }
-}
 /// Battery energy below which a run that burnt no fuel counts as charge-balanced, J (1 mJ).
 const BALANCED_J: f64 = 1e-3;
 
@@ -150,7 +120,7 @@ pub struct EnergyTotals {
 pub struct Summary {
     pub design: String,
     pub cycle: String,
-    pub controller: String,
+    pub controller: ControllerKind,
     pub mass_kg: f64,
     pub duration_s: f64,
     pub distance_km: f64,
@@ -341,7 +311,7 @@ pub fn simulate(
     let summary = Summary {
         design: vehicle.name.clone(),
         cycle: cycle.name.clone(),
-        controller: controller.name().to_string(),
+        controller: controller.kind(),
         mass_kg: vehicle.mass.total_kg,
         duration_s: cycle.duration_s(),
         distance_km: distance_m / 1e3,

@@ -8,72 +8,90 @@ use bytemuck::{Pod, Zeroable};
 use crate::model::torque_converter::torque_converter_coupling_sr;
 use crate::model::Vehicle;
 
-/// One design's parameters in SI, f32. Mirrors `DesignGpu` in `shaders/shared/layout.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct DesignGpu {
-    // Road (src/model/road.rs).
-    pub mass_kg: f32,
-    pub aero_n_per_mps2: f32,
-    pub rolling_resistance: f32,
-    pub gravity_m_s2: f32,
-    pub wheel_radius_m: f32,
-    // Final drive and CVT.
-    pub fd_ratio: f32,
-    pub fd_efficiency: f32,
-    pub cvt_ratio_min: f32,
-    pub cvt_ratio_max: f32,
-    pub cvt_efficiency: f32,
-    // Torque converter.
-    pub tc_b1: f32,
-    pub tc_b2: f32,
-    pub tc_b3: f32,
-    pub tc_c1: f32,
-    pub tc_c2: f32,
-    pub tc_c3: f32,
-    pub tc_a1: f32,
-    pub tc_a2: f32,
-    pub tc_a3: f32,
-    pub tc_slip_radps: f32,
-    pub tc_clutch_max_nm: f32,
-    pub tc_coupling_sr: f32,
-    // Engine (Willans, Pa and m units).
-    pub eng_displacement_m3: f32,
-    pub eng_stroke_m: f32,
-    pub eng_omega_idle: f32,
-    pub eng_omega_max: f32,
-    pub eng_e00: f32,
-    pub eng_e01: f32,
-    pub eng_e02: f32,
-    pub eng_e1: f32,
-    pub eng_pml0: f32,
-    pub eng_pml2: f32,
-    pub eng_wot0: f32,
-    pub eng_wot1: f32,
-    pub eng_wot2: f32,
-    pub eng_wot3: f32,
-    pub eng_lhv_j_per_kg: f32,
-    // ISA.
-    pub isa_peak_power_w: f32,
-    pub isa_omega_base: f32,
-    pub isa_omega_max: f32,
-    pub isa_k0: f32,
-    pub isa_k1: f32,
-    pub isa_efficiency: f32,
-    pub isa_aux_power_w: f32,
-    // Battery pack.
-    pub bat_ocv_full_v: f32,
-    pub bat_ocv_slope_v: f32,
-    pub bat_resistance_full_ohm: f32,
-    pub bat_resistance_slope_ohm: f32,
-    pub bat_capacity_c: f32,
-    pub bat_power_max_w: f32,
-    pub bat_soc_initial: f32,
-    pub bat_soc_min: f32,
-    pub bat_soc_max: f32,
-    pub _pad0: f32,
-    pub _pad1: f32,
-    pub _pad2: f32,
+/// Defines a struct the GPU kernels share with the host, with `FIELDS`: each field's name and
+/// byte offset, which the naga test holds the WGSL mirror in `shaders/shared/layout.wgsl` to.
+macro_rules! gpu_struct {
+    ($(#[$m:meta])* pub struct $name:ident { $($(#[$fm:meta])* pub $f:ident: $t:ty,)* }) => {
+        $(#[$m])*
+        pub struct $name {
+            $($(#[$fm])* pub $f: $t,)*
+        }
+        impl $name {
+            /// Each field's name and byte offset, in order: what its WGSL mirror must have.
+            pub const FIELDS: &'static [(&'static str, usize)] =
+                &[$((stringify!($f), std::mem::offset_of!($name, $f))),*];
+        }
+    };
+}
+
+gpu_struct! {
+    /// One design's parameters in SI, f32. Mirrors `DesignGpu` in `shaders/shared/layout.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+    pub struct DesignGpu {
+        // Road (src/model/road.rs).
+        pub mass_kg: f32,
+        pub aero_n_per_mps2: f32,
+        pub rolling_resistance: f32,
+        pub gravity_m_s2: f32,
+        pub wheel_radius_m: f32,
+        // Final drive and CVT.
+        pub fd_ratio: f32,
+        pub fd_efficiency: f32,
+        pub cvt_ratio_min: f32,
+        pub cvt_ratio_max: f32,
+        pub cvt_efficiency: f32,
+        // Torque converter.
+        pub tc_b1: f32,
+        pub tc_b2: f32,
+        pub tc_b3: f32,
+        pub tc_c1: f32,
+        pub tc_c2: f32,
+        pub tc_c3: f32,
+        pub tc_a1: f32,
+        pub tc_a2: f32,
+        pub tc_a3: f32,
+        pub tc_slip_radps: f32,
+        pub tc_clutch_max_nm: f32,
+        pub tc_coupling_sr: f32,
+        // Engine (Willans, Pa and m units).
+        pub eng_displacement_m3: f32,
+        pub eng_stroke_m: f32,
+        pub eng_omega_idle: f32,
+        pub eng_omega_max: f32,
+        pub eng_e00: f32,
+        pub eng_e01: f32,
+        pub eng_e02: f32,
+        pub eng_e1: f32,
+        pub eng_pml0: f32,
+        pub eng_pml2: f32,
+        pub eng_wot0: f32,
+        pub eng_wot1: f32,
+        pub eng_wot2: f32,
+        pub eng_wot3: f32,
+        pub eng_lhv_j_per_kg: f32,
+        // ISA.
+        pub isa_peak_power_w: f32,
+        pub isa_omega_base: f32,
+        pub isa_omega_max: f32,
+        pub isa_k0: f32,
+        pub isa_k1: f32,
+        pub isa_efficiency: f32,
+        pub isa_aux_power_w: f32,
+        // Battery pack.
+        pub bat_ocv_full_v: f32,
+        pub bat_ocv_slope_v: f32,
+        pub bat_resistance_full_ohm: f32,
+        pub bat_resistance_slope_ohm: f32,
+        pub bat_capacity_c: f32,
+        pub bat_power_max_w: f32,
+        pub bat_soc_initial: f32,
+        pub bat_soc_min: f32,
+        pub bat_soc_max: f32,
+        pub _pad0: f32,
+        pub _pad1: f32,
+        pub _pad2: f32,
+    }
 }
 
 impl DesignGpu {
@@ -144,25 +162,27 @@ impl DesignGpu {
     }
 }
 
-/// One cycle step. Mirrors `StepGpu` in `shaders/shared/layout.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct StepGpu {
-    pub dt_s: f32,
-    pub speed_mps: f32,
-    pub accel_mps2: f32,
-    pub grade: f32,
-    /// 1 inside a key-off interval.
-    pub key_off: u32,
-    /// The step's index in its cycle: the row of a design's table that `candidate_table`
-    /// writes for it.
-    pub row: u32,
-    /// Where this step's repeats start in the steps given to `candidate_table`, and how many
-    /// there are: the steps after the first of the cycle's steps equal to it (in every field
-    /// but `row`), whose march info and step info the kernel writes from this step's table
-    /// rather than tabulating them again ([`StepGpu::table_order`]).
-    pub repeats_begin: u32,
-    pub repeats: u32,
+gpu_struct! {
+    /// One cycle step. Mirrors `StepGpu` in `shaders/shared/layout.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+    pub struct StepGpu {
+        pub dt_s: f32,
+        pub speed_mps: f32,
+        pub accel_mps2: f32,
+        pub grade: f32,
+        /// 1 inside a key-off interval.
+        pub key_off: u32,
+        /// The step's index in its cycle: the row of a design's table that `candidate_table`
+        /// writes for it.
+        pub row: u32,
+        /// Where this step's repeats start in the steps given to `candidate_table`, and how many
+        /// there are: the steps after the first of the cycle's steps equal to it (in every field
+        /// but `row`), whose march info and step info the kernel writes from this step's table
+        /// rather than tabulating them again ([`StepGpu::table_order`]).
+        pub repeats_begin: u32,
+        pub repeats: u32,
+    }
 }
 
 impl StepGpu {
@@ -234,46 +254,48 @@ impl StepGpu {
     }
 }
 
-/// Sizes and settings of one dispatch (a uniform). Mirrors `SweepParamsGpu` in
-/// `shaders/shared/layout.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct SweepParamsGpu {
-    pub n_steps: u32,
-    pub n_ratios: u32,
-    pub n_torques: u32,
-    /// Candidate slots per step: n_ratios engine-off + n_ratios × (n_torques + 1) engine-on.
-    pub n_slots: u32,
-    /// Designs in this batch.
-    pub n_designs: u32,
-    /// Probes in this dispatch.
-    pub n_probes: u32,
-    /// Invocations per row of workgroups (x extent × workgroup size), for 2-D dispatches;
-    /// `pmp_sweep`, whose subgroups march the probes, takes workgroups per row.
-    pub row_stride: u32,
-    /// Loop iterations one probe (a subgroup) of `pmp_sweep` may run in a dispatch (see
-    /// [`LOOP_BUDGET`]): it stops before a step that would exceed them and carries on in the
-    /// next dispatch.
-    pub loop_budget: u32,
-    pub gamma_high_kg_s: f32,
-    pub gamma_low_kg_s: f32,
-    /// `pmp_sweep` marches each probe from its state's `next_step` up to this step.
-    pub step_end: u32,
-    /// First design (pool slot) this dispatch of `candidate_table` tabulates.
-    pub design_begin: u32,
-    /// 1: `candidate_table` reduces each step to its candidate front (what `pmp_sweep`
-    /// marches over); 0: it leaves every slot in place (for testing the model port).
-    pub build_front: u32,
-    /// Entries of a step's front after its `n_slots` candidates ([`FRONT_CAPACITY`]).
-    pub front_capacity: u32,
-    /// Entry of the candidate table where its hull area starts: row r's hull (when it has
-    /// at most [`HULL_SLOT`] candidates) again at `hull_base + r · HULL_SLOT`, so that a
-    /// probe marching step by step reads its hulls from neighbouring memory. 0: no hull area
-    /// (`candidate_table` writes none, `pmp_sweep` reads each hull in its step's region).
-    pub hull_base: u32,
-    /// Steps `candidate_table` tabulates a design (the first of the steps it is given: those
-    /// of [`StepGpu::table_order`] that are distinct); `n_steps` is the cycle's.
-    pub table_steps: u32,
+gpu_struct! {
+    /// Sizes and settings of one dispatch (a uniform). Mirrors `SweepParamsGpu` in
+    /// `shaders/shared/layout.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+    pub struct SweepParamsGpu {
+        pub n_steps: u32,
+        pub n_ratios: u32,
+        pub n_torques: u32,
+        /// Candidate slots per step: n_ratios engine-off + n_ratios × (n_torques + 1) engine-on.
+        pub n_slots: u32,
+        /// Designs in this batch.
+        pub n_designs: u32,
+        /// Probes in this dispatch.
+        pub n_probes: u32,
+        /// Invocations per row of workgroups (x extent × workgroup size), for 2-D dispatches;
+        /// `pmp_sweep`, whose subgroups march the probes, takes workgroups per row.
+        pub row_stride: u32,
+        /// Loop iterations one probe (a subgroup) of `pmp_sweep` may run in a dispatch (see
+        /// [`LOOP_BUDGET`]): it stops before a step that would exceed them and carries on in the
+        /// next dispatch.
+        pub loop_budget: u32,
+        pub gamma_high_kg_s: f32,
+        pub gamma_low_kg_s: f32,
+        /// `pmp_sweep` marches each probe from its state's `next_step` up to this step.
+        pub step_end: u32,
+        /// First design (pool slot) this dispatch of `candidate_table` tabulates.
+        pub design_begin: u32,
+        /// 1: `candidate_table` reduces each step to its candidate front (what `pmp_sweep`
+        /// marches over); 0: it leaves every slot in place (for testing the model port).
+        pub build_front: u32,
+        /// Entries of a step's front after its `n_slots` candidates ([`FRONT_CAPACITY`]).
+        pub front_capacity: u32,
+        /// Entry of the candidate table where its hull area starts: row r's hull (when it has
+        /// at most [`HULL_SLOT`] candidates) again at `hull_base + r · HULL_SLOT`, so that a
+        /// probe marching step by step reads its hulls from neighbouring memory. 0: no hull area
+        /// (`candidate_table` writes none, `pmp_sweep` reads each hull in its step's region).
+        pub hull_base: u32,
+        /// Steps `candidate_table` tabulates a design (the first of the steps it is given: those
+        /// of [`StepGpu::table_order`] that are distinct); `n_steps` is the cycle's.
+        pub table_steps: u32,
+    }
 }
 
 impl SweepParamsGpu {
@@ -307,19 +329,21 @@ impl SweepParamsGpu {
     }
 }
 
-/// One co-state probe. Mirrors `ProbeGpu` in `shaders/shared/layout.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct ProbeGpu {
-    /// Design index within the batch.
-    pub design: u32,
-    pub lambda0: f32,
-    pub tie_soc: f32,
-    pub tie_band_kg_s: f32,
-    /// Which co-state the probe marches with: [`COSTATE_SOC_DEPENDENT`] (`pmp`: λ' = −∂H/∂SOC,
-    /// U_o(SOC), R_i(SOC) in H) or [`COSTATE_CONSTANT`] (`ecms`: λ constant, U_o and R_i of
-    /// the design's initial SOC in H; the window still sees the SOC's own).
-    pub costate: u32,
+gpu_struct! {
+    /// One co-state probe. Mirrors `ProbeGpu` in `shaders/shared/layout.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+    pub struct ProbeGpu {
+        /// Design index within the batch.
+        pub design: u32,
+        pub lambda0: f32,
+        pub tie_soc: f32,
+        pub tie_band_kg_s: f32,
+        /// Which co-state the probe marches with: [`COSTATE_SOC_DEPENDENT`] (`pmp`: λ' = −∂H/∂SOC,
+        /// U_o(SOC), R_i(SOC) in H) or [`COSTATE_CONSTANT`] (`ecms`: λ constant, U_o and R_i of
+        /// the design's initial SOC in H; the window still sees the SOC's own).
+        pub costate: u32,
+    }
 }
 
 /// [`ProbeGpu::costate`] of a SOC-dependent co-state (`pmp`). Mirrored in
@@ -337,23 +361,25 @@ pub fn costate_code(m: crate::control::pmp::BatteryModel) -> u32 {
     }
 }
 
-/// The state of one probe's march, carried between the dispatches that march a cycle in
-/// parts (llvmpipe up to Mesa 22.3 ends a shader invocation's loops after 65 535 iterations in
-/// all, so no dispatch may loop more there; see [`crate::gpu::loop_limit`]). Mirrors `ProbeStateGpu` in `shaders/shared/layout.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct ProbeStateGpu {
-    pub soc: f32,
-    pub lambda: f32,
-    pub fuel_kg: f32,
-    /// ∫P_b dt, J.
-    pub battery_j: f32,
-    /// First step with no admissible candidate, or −1.
-    pub stuck_step: i32,
-    /// The next step to march.
-    pub next_step: u32,
-    pub _pad1: u32,
-    pub _pad2: u32,
+gpu_struct! {
+    /// The state of one probe's march, carried between the dispatches that march a cycle in
+    /// parts (llvmpipe up to Mesa 22.3 ends a shader invocation's loops after 65 535 iterations in
+    /// all, so no dispatch may loop more there; see [`crate::gpu::loop_limit`]). Mirrors `ProbeStateGpu` in `shaders/shared/layout.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+    pub struct ProbeStateGpu {
+        pub soc: f32,
+        pub lambda: f32,
+        pub fuel_kg: f32,
+        /// ∫P_b dt, J.
+        pub battery_j: f32,
+        /// First step with no admissible candidate, or −1.
+        pub stuck_step: i32,
+        /// The next step to march.
+        pub next_step: u32,
+        pub _pad1: u32,
+        pub _pad2: u32,
+    }
 }
 
 impl ProbeStateGpu {
@@ -370,98 +396,6 @@ impl ProbeStateGpu {
             _pad2: 0,
         }
     }
-}
-
-/// Loop iterations a shader may run where the adapter ends loops early
-/// ([`crate::gpu::loop_limit`]): llvmpipe up to Mesa 22.3 ends an invocation's loops after
-/// 65 535 iterations in all, silently (with a margin here); Mesa 25.0's runs them out. It counts an iteration once for the SIMD
-/// vector of a workgroup's invocations however many lanes are active, so vectors of one
-/// workgroup that loop at different times add up; a loop costs one more back edge as the
-/// vector's last lane leaves it, and one when it is run masked, skipped by every lane
-/// (`crate::cpu::pmp_sweep::pmp_step_loops`, held to lavapipe by the test
-/// `the_march_loop_count_is_what_llvmpipe_counts`). A `pmp_sweep` probe is one subgroup (one
-/// vector) whose lanes loop together: each gets [`march_loop_budget`].
-pub const LOOP_BUDGET: u64 = 65_000;
-
-/// The loop budget of one `pmp_sweep` probe in workgroups of `vectors` SIMD vectors.
-pub fn march_loop_budget(vectors: u32) -> u32 {
-    (LOOP_BUDGET / u64::from(vectors.max(1))) as u32
-}
-
-/// The parts `[begin, end)` into which a probe's loop budget cuts its march of a cycle whose
-/// steps have fronts of `front[k]` candidates (each step loops
-/// [`crate::cpu::pmp_sweep::pmp_step_loops`] times at most on `lanes` lanes; a probe stops
-/// before the step that would take it past `budget`). Their number is how many dispatches
-/// march the cycle. Empty for no steps.
-pub fn march_segments(front: &[u32], budget: u32, lanes: u32) -> Vec<(u32, u32)> {
-    let mut out = Vec::new();
-    let mut begin = 0usize;
-    let mut used = 0u64;
-    for (k, &n) in front.iter().enumerate() {
-        let cost = u64::from(crate::cpu::pmp_sweep::pmp_step_loops(n, true, lanes));
-        if k > begin && used + cost > u64::from(budget) {
-            out.push((begin as u32, k as u32));
-            begin = k;
-            used = 0;
-        }
-        used += cost;
-    }
-    if begin < front.len() {
-        out.push((begin as u32, front.len() as u32));
-    }
-    out
-}
-
-/// The shared WGSL every kernel is assembled with, in order.
-pub const SHARED_WGSL: &[(&str, &str)] = &[
-    (
-        "shared/layout.wgsl",
-        include_str!("../shaders/shared/layout.wgsl"),
-    ),
-    (
-        "shared/model.wgsl",
-        include_str!("../shaders/shared/model.wgsl"),
-    ),
-];
-
-/// The kernels the host registers: `shaders/<name>.wgsl`, each with a CPU twin `src/cpu/<name>.rs`.
-pub const KERNELS: &[(&str, &str)] = &[
-    (
-        "candidate_table",
-        include_str!("../shaders/candidate_table.wgsl"),
-    ),
-    ("pmp_sweep", include_str!("../shaders/pmp_sweep.wgsl")),
-];
-
-/// The full source of kernel `name`: the shared WGSL (in file-name order, which is dependency
-/// order), then the kernel — as [`crate::gpu::assemble`] puts it together.
-pub fn kernel_source(name: &str) -> String {
-    let kernel = KERNELS
-        .iter()
-        .find(|(n, _)| *n == name)
-        .unwrap_or_else(|| panic!("unknown kernel {name}"))
-        .1;
-    // Shader development: HEVX_KERNEL_DIR names a directory laid out as `shaders/` to read
-    // every kernel from instead of the built-in copies (no rebuild to try a change).
-    if let Ok(dir) = std::env::var("HEVX_KERNEL_DIR") {
-        return kernel_source_in(&dir, name);
-    }
-    let shared: Vec<&str> = SHARED_WGSL.iter().map(|(_, text)| *text).collect();
-    crate::gpu::assemble(&shared, kernel)
-}
-
-/// [`kernel_source`] of kernel `name` read from folder `dir`, laid out as `shaders/` (for
-/// trying a changed copy of the kernels: `HEVX_KERNEL_DIR`, `examples/kernel_ab`); panics,
-/// naming the file, where one cannot be read.
-pub fn kernel_source_in(dir: &str, name: &str) -> String {
-    let read = |p: &str| {
-        let path = format!("{dir}/{p}");
-        std::fs::read_to_string(&path)
-            .unwrap_or_else(|e| panic!("kernel folder {dir}: cannot read {path}: {e}"))
-    };
-    let shared: Vec<String> = SHARED_WGSL.iter().map(|(n, _)| read(n)).collect();
-    let shared: Vec<&str> = shared.iter().map(|s| s.as_str()).collect();
-    crate::gpu::assemble(&shared, &read(&format!("{name}.wgsl")))
 }
 
 /// Tie band, kg/s, a candidate front is built for: the front keeps every candidate within this
@@ -579,35 +513,6 @@ mod tests {
         assert_eq!(std::mem::size_of::<ProbeStateGpu>(), 32);
         assert_eq!(std::mem::size_of::<DesignGpu>() % 16, 0);
         assert_eq!(candidate_slots(16, 32), 544);
-    }
-
-    #[test]
-    fn march_segments_cover_the_cycle_within_the_loop_budget() {
-        let budget = march_loop_budget(2);
-        assert_eq!(budget, 32500);
-        // 544-candidate steps on 8 lanes: 3 + 2·68 = 139 iterations, 233 steps a part.
-        let full = vec![544u32; 1370];
-        let segs = march_segments(&full, budget, 8);
-        assert_eq!(segs[0], (0, 233));
-        assert_eq!(segs.len(), 1370usize.div_ceil(233));
-        // Mixed fronts: contiguous, complete, each within the budget, none extendable.
-        let front: Vec<u32> = (0..5000).map(|k| (k * 7919 % 300) as u32).collect();
-        let segs = march_segments(&front, budget, 8);
-        let cost = |a: u32, b: u32| -> u64 {
-            (a..b)
-                .map(|k| 3 + 2 * u64::from(front[k as usize]).div_ceil(8))
-                .sum()
-        };
-        assert_eq!(segs.first().unwrap().0, 0);
-        assert_eq!(segs.last().unwrap().1, 5000);
-        for w in segs.windows(2) {
-            assert_eq!(w[0].1, w[1].0);
-            assert!(cost(w[0].0, w[0].1 + 1) > u64::from(budget));
-        }
-        assert!(segs
-            .iter()
-            .all(|&(a, b)| b > a && cost(a, b) <= u64::from(budget)));
-        assert!(march_segments(&[], budget, 8).is_empty());
     }
 
     /// `shaders/shared/layout.wgsl`, parsed by naga.

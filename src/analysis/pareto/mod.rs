@@ -18,7 +18,7 @@
 //! value in any objective are dropped (they cannot be compared). ±∞ are ordinary values.
 //!
 //! ```
-//! use hevx::pareto::{parse_objectives, pareto_ranks};
+//! use hevx::analysis::pareto::{parse_objectives, pareto_ranks};
 //! use polars::prelude::*;
 //! let df = DataFrame::new(4, vec![
 //!     Column::new("mpg".into(), [40.0, 50.0, 45.0, 30.0]),
@@ -34,7 +34,6 @@
 //! assert_eq!(ranked.height(), 3);
 //! ```
 
-mod cli;
 mod plot;
 mod rank;
 pub mod sql;
@@ -45,7 +44,6 @@ use polars::prelude::*;
 
 use crate::error::HevxError;
 
-pub use cli::run_pareto;
 pub use plot::front_figure;
 pub use rank::{non_dominated_ranks, pareto_ranks, pareto_ranks_counted, RowCounts};
 pub use sql::{filter_expr, objective_expr, parse_objectives, Objective, Sense};
@@ -55,7 +53,7 @@ type Result<T, E = HevxError> = std::result::Result<T, E>;
 /// The name of the column that holds the front number.
 pub const RANK_COLUMN: &str = "rank";
 
-fn polars_err(e: PolarsError) -> HevxError {
+pub(crate) fn polars_err(e: PolarsError) -> HevxError {
     HevxError::Invalid(format!("polars: {e}"))
 }
 
@@ -77,18 +75,18 @@ pub fn default_output(input: &Path) -> PathBuf {
 }
 
 /// Reads a Parquet file into a frame.
-pub fn read_parquet(path: &Path) -> anyhow::Result<DataFrame> {
+pub fn read_parquet(path: &Path) -> crate::Result<DataFrame> {
     let file = std::fs::File::open(path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => anyhow::anyhow!("{}: no such file", path.display()),
-        _ => anyhow::anyhow!("{}: {e}", path.display()),
+        std::io::ErrorKind::NotFound => crate::error::file_error(path, "no such file"),
+        _ => crate::HevxError::io(path, e),
     })?;
     ParquetReader::new(file)
         .finish()
-        .map_err(|e| anyhow::anyhow!("{}: not a readable Parquet file: {e}", path.display()))
+        .map_err(|e| crate::error::file_error(path, format!("not a readable Parquet file: {e}")))
 }
 
 /// The values of an objective (a column or an expression) on every row of `df`.
-fn objective_values(df: &DataFrame, o: &Objective) -> Result<Vec<Option<f64>>> {
+pub(crate) fn objective_values(df: &DataFrame, o: &Objective) -> Result<Vec<Option<f64>>> {
     let e = objective_expr(o, df.schema())?;
     let out = df
         .clone()
@@ -101,7 +99,7 @@ fn objective_values(df: &DataFrame, o: &Objective) -> Result<Vec<Option<f64>>> {
 }
 
 /// A display label per row: the `design` column, else `design <design_id>`, else `row <i>`.
-fn labels(df: &DataFrame) -> Result<Vec<String>> {
+pub(crate) fn labels(df: &DataFrame) -> Result<Vec<String>> {
     let n = df.height();
     if let Ok(c) = df.column("design") {
         if let Ok(s) = c.cast(&DataType::String) {
@@ -123,7 +121,7 @@ fn labels(df: &DataFrame) -> Result<Vec<String>> {
 
 /// The index of the baseline row: `design == "baseline"`, or `design_id == 0` when there is no
 /// `design` column.
-fn baseline_row(df: &DataFrame) -> Option<usize> {
+pub(crate) fn baseline_row(df: &DataFrame) -> Option<usize> {
     if let Ok(c) = df.column("design") {
         let s = c.cast(&DataType::String).ok()?;
         let pos = s.str().ok()?.iter().position(|v| v == Some("baseline"));

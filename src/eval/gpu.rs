@@ -1,6 +1,5 @@
-//! Where designs are evaluated: the CPU reference path ([`crate::evaluate`]) or the GPU sweep
-//! (`shaders/candidate_table.wgsl` + `shaders/pmp_sweep.wgsl`), chosen with `--backend
-//! auto|gpu|cpu`. Both give the same [`EvalRecord`]s and both shoot with the same
+//! The GPU sweep (`shaders/candidate_table.wgsl` + `shaders/pmp_sweep.wgsl`): the same
+//! [`EvalRecord`]s as the CPU reference path ([`crate::eval::cpu`]), shot with the same
 //! [`Shooter`]. The GPU keeps a pool of designs on the device and marches, each round, the
 //! probe every design in the pool asks for (and, on lanes that would idle, the probes it would
 //! ask for next), so there is no host round trip per design. Each design is shot twice, with
@@ -8,48 +7,36 @@
 //! the better charge-sustaining result is kept, as the CPU's `pmp` does
 //! ([`crate::control::pmp::pmp_shoot_both`]).
 
-use std::sync::Once;
-
 use bytemuck::Zeroable;
+
+use super::GPU_CONTROLLER;
 
 use crate::control::pmp::{
     costate_model_name, dp_should_settle, pick_shot, pmp_lambda_guess, BatteryModel, March,
 };
 use crate::control::shooting::{Probe, Shooter};
+use crate::control::verdict::UNMET_TOL_NM;
 use crate::control::OptimalParams;
-use crate::cpu::pmp_sweep::pmp_step_loops;
 use crate::cycle::Cycle;
 use crate::design::Design;
 use crate::error::{HevxError, Result};
-use crate::evaluate::{evaluate_designs, EvalRecord};
-use crate::gpu::device::{gpu_context, AdapterChoice, GpuContext, GpuError};
+use crate::eval::cpu::{evaluate_designs, EvalRecord};
+use crate::gpu::device::{gpu_context, AdapterChoice, GpuContext};
 use crate::gpu::kernel::{
     max_items_per_binding, output_buffer, read_buffer, storage_buffer, uniform_buffer,
-    workgroups_for, Binding, Bound, ComputeKernel, TexelTable, TEXEL_ROW,
+    workgroups_for, Bound, ComputeKernel, TexelTable, TEXEL_ROW,
 };
-use crate::layout::{
-    candidate_slots, costate_code, kernel_source, march_loop_budget, march_segments, step_entries,
-    DesignGpu, ProbeGpu, ProbeStateGpu, StepGpu, SweepParamsGpu, HULL_SLOT, MARCH_INFO_WORDS,
+use crate::kernels::abi::{
+    candidate_slots, costate_code, step_entries, DesignGpu, ProbeGpu, ProbeStateGpu, StepGpu,
+    SweepParamsGpu, HULL_SLOT, MARCH_INFO_WORDS,
 };
+use crate::kernels::kernel_source;
+use crate::kernels::pmp_sweep::{march_loop_budget, march_segments};
+use crate::kernels::pmp_sweep_twin::pmp_step_loops;
 use crate::model::Vehicle;
-use crate::sim::UNMET_TOL_NM;
 use crate::units::{L_PER_GAL, M_PER_MI};
 use rayon::prelude::*;
 
-/// The `--backend` choice.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Backend {
-    /// A GPU adapter with compute support if there is one, else the CPU path (said once).
-    Auto,
-    /// The GPU sweep (fails when there is no adapter).
-    Gpu,
-    /// The CPU reference path.
-    Cpu,
-}
-
-/// Workgroup size of `candidate_table` (its `@workgroup_size`).
-const WORKGROUP: u32 = 64;
 /// The workgroup size of `pmp_sweep` on an adapter, set at pipeline creation (the kernel's
 /// pipeline-overridable `MARCH_WORKGROUP`): one subgroup a workgroup, marching one probe with
 /// every lane busy ([`crate::gpu::device::subgroup_workgroup`]).
@@ -68,10 +55,6 @@ const MAX_BATCH: usize = 4096;
 /// slower to write into the larger texture.
 const SOFTWARE_POOL_TABLE_BYTES: u64 = 144 << 20;
 
-fn gpu_err(e: GpuError) -> HevxError {
-    HevxError::Invalid(format!("GPU: {e}"))
-}
-
 /// The GPU pipelines on one device.
 pub struct GpuSweep {
     pub ctx: GpuContext,
@@ -87,6 +70,8 @@ pub struct GpuSweep {
     loops_end_early: bool,
     /// Invocations of a `pmp_sweep` workgroup ([`march_workgroup`]).
     march_workgroup: u32,
+    /// Invocations of a `candidate_table` workgroup (its `@workgroup_size`).
+    table_workgroup: u32,
 }
 
 /// The buffers and textures of the device pool ([`GpuSweep::evaluate`]): the designs, the
@@ -140,16 +125,14 @@ impl PoolResources {
             "candidate table",
             wgpu::TextureFormat::Rg32Float,
             n.table_texels,
-        )
-        .map_err(gpu_err)?;
+        )?;
         let info = output_buffer(ctx, "step info", n.info_rows * 16);
         let march_tex = TexelTable::new(
             ctx,
             "march info",
             wgpu::TextureFormat::Rgba32Float,
             n.march_texels,
-        )
-        .map_err(gpu_err)?;
+        )?;
         Ok(PoolResources {
             designs,
             table_tex,
@@ -207,17 +190,6 @@ impl SweepStats {
     }
 }
 
-/// The bindings of `candidate_table`: params, designs, steps, then the table (a texel table),
-/// step info and march info (a texel table) it writes.
-pub const TABLE_BINDINGS: &[Binding] = &[
-    Binding::Uniform,
-    Binding::ReadOnlyStorage,
-    Binding::ReadOnlyStorage,
-    Binding::WriteStorageTexture(wgpu::TextureFormat::Rg32Float),
-    Binding::Storage,
-    Binding::WriteStorageTexture(wgpu::TextureFormat::Rgba32Float),
-];
-
 impl GpuSweep {
     pub fn new(ctx: GpuContext) -> Result<GpuSweep> {
         let wg = march_workgroup(&ctx);
@@ -238,40 +210,31 @@ impl GpuSweep {
     }
 
     fn with_march(ctx: GpuContext, source: &str, workgroup: u32) -> Result<GpuSweep> {
-        use Binding::*;
         if !ctx.device.features().contains(wgpu::Features::SUBGROUP) {
             return Err(HevxError::Invalid(format!(
                 "GPU: adapter {} has no subgroup operations (wgpu feature `subgroups`), which the PMP march needs; use --backend cpu",
                 ctx.label()
             )));
         }
-        let table_kernel = ComputeKernel::new(
+        // Bindings and the table kernel's workgroup size come from the WGSL itself.
+        let (table_kernel, table_iface) = ComputeKernel::reflected(
             &ctx,
             "candidate_table",
             &kernel_source("candidate_table"),
             "main",
-            TABLE_BINDINGS,
-        )
-        .map_err(gpu_err)?;
-        let sweep_kernel = ComputeKernel::with_constants(
+            &[],
+        )?;
+        let (sweep_kernel, _) = ComputeKernel::reflected(
             &ctx,
             "pmp_sweep",
             source,
             "main",
-            &[
-                Uniform,
-                ReadOnlyStorage,
-                StorageTexture(wgpu::TextureFormat::Rg32Float),
-                ReadOnlyStorage,
-                Storage,
-                StorageTexture(wgpu::TextureFormat::Rgba32Float),
-            ],
             &[("MARCH_WORKGROUP", f64::from(workgroup))],
-        )
-        .map_err(gpu_err)?;
-        let loops_end_early = crate::gpu::loop_limit::loops_end_early(&ctx).map_err(gpu_err)?;
+        )?;
+        let loops_end_early = crate::gpu::loop_limit::loops_end_early(&ctx)?;
         Ok(GpuSweep {
             march_workgroup: workgroup,
+            table_workgroup: table_iface.workgroup_size[0],
             ctx,
             table_kernel,
             sweep_kernel,
@@ -284,7 +247,7 @@ impl GpuSweep {
 
     /// Opens a device as `choice` says and builds the pipelines.
     pub fn open(choice: &AdapterChoice) -> Result<GpuSweep> {
-        GpuSweep::new(gpu_context(choice).map_err(gpu_err)?)
+        GpuSweep::new(gpu_context(choice)?)
     }
 
     /// Loop iterations a probe may run in one dispatch of `pmp_sweep`: where the adapter ends
@@ -460,7 +423,8 @@ impl GpuSweep {
             march_tex,
             ..
         } = &res;
-        let table_wg = workgroups_for(ctx, table_steps as u32, WORKGROUP).map_err(gpu_err)?;
+        let table_wg =
+            workgroups_for(ctx, table_steps as u32, self.table_workgroup)?;
         let distance_m: f64 = steps.iter().map(|s| s.v_mean_mps * s.dt_s).sum();
 
         let lanes = speculation_lanes(ctx, self.march_workgroup);
@@ -491,7 +455,7 @@ impl GpuSweep {
             let mut filled = Vec::new();
             for (k, slot) in slots.iter_mut().enumerate() {
                 if slot.is_none() && next < designs.len() {
-                    let v = Vehicle::new(&designs[next]);
+                    let v = designs[next].vehicle();
                     let g = DesignGpu::from_vehicle(&v);
                     ctx.queue.write_buffer(
                         designs_buf,
@@ -513,7 +477,7 @@ impl GpuSweep {
                             build_front: 1,
                             hull_base: hull_base_u32,
                             table_steps: table_steps as u32,
-                            row_stride: table_wg[0] * WORKGROUP,
+                            row_stride: table_wg[0] * self.table_workgroup,
                             ..SweepParamsGpu::for_cycle(n_steps, opt, self.loop_budget())
                         };
                         uniform_buffer(ctx, "table params", &p)
@@ -535,10 +499,9 @@ impl GpuSweep {
                     })
                     .collect();
                 self.table_kernel
-                    .dispatch_sequence_bound(ctx, &sets, table_wg)
-                    .map_err(gpu_err)?;
+                    .dispatch_sequence_bound(ctx, &sets, table_wg)?;
                 let info: Vec<[f32; 4]> =
-                    read_buffer(ctx, info_buf, pool * n_steps).map_err(gpu_err)?;
+                    read_buffer(ctx, info_buf, pool * n_steps)?;
                 for &k in &filled {
                     let s = slots[k].as_mut().expect("just filled");
                     s.info = info[k * n_steps..(k + 1) * n_steps].to_vec();
@@ -659,7 +622,7 @@ impl GpuSweep {
                 let mut r = evaluate_designs(
                     std::slice::from_ref(&designs[i]),
                     std::slice::from_ref(c),
-                    "pmp",
+                    GPU_CONTROLLER,
                     opt,
                 )?
                 .pop()
@@ -707,7 +670,7 @@ impl GpuSweep {
     ) -> Result<UploadedTable> {
         let ctx = &self.ctx;
         let n_slots = candidate_slots(opt.ratios, opt.torques);
-        let march = crate::cpu::candidate_table::candidate_march_info(
+        let march = crate::kernels::candidate_table_twin::candidate_march_info(
             steps,
             table,
             step_info,
@@ -717,7 +680,7 @@ impl GpuSweep {
             HevxError::Invalid(format!("a table of {} entries is too large", table.len()))
         })?;
         let mut with_hulls = table.to_vec();
-        with_hulls.extend(crate::cpu::candidate_table::candidate_hull_area(
+        with_hulls.extend(crate::kernels::candidate_table_twin::candidate_hull_area(
             table,
             step_info,
             n_slots as usize,
@@ -725,15 +688,13 @@ impl GpuSweep {
         Ok(UploadedTable {
             designs: storage_buffer(ctx, "designs", designs),
             soc_initial: designs.iter().map(|d| d.bat_soc_initial).collect(),
-            table: TexelTable::upload(ctx, "table", wgpu::TextureFormat::Rg32Float, &with_hulls)
-                .map_err(gpu_err)?,
+            table: TexelTable::upload(ctx, "table", wgpu::TextureFormat::Rg32Float, &with_hulls)?,
             march_info: TexelTable::upload(
                 ctx,
                 "march info",
                 wgpu::TextureFormat::Rgba32Float,
                 &march,
-            )
-            .map_err(gpu_err)?,
+            )?,
             step_info: step_info.to_vec(),
             n_steps: steps.len(),
             hull_base,
@@ -805,7 +766,7 @@ impl GpuSweep {
         // workgroup as one subgroup of 8, and a tiny kernel as two of 4): so a workgroup is
         // dispatched for every probe, which covers them however the workgroup is split, and
         // the subgroups left without a probe return at once.
-        let wg = workgroups_for(ctx, probes.len() as u32, 1).map_err(gpu_err)?;
+        let wg = workgroups_for(ctx, probes.len() as u32, 1)?;
         let probes_buf = storage_buffer(ctx, "probes", probes);
         let states_buf = storage_buffer(ctx, "probe states", start);
         let p = SweepParamsGpu {
@@ -832,10 +793,9 @@ impl GpuSweep {
         loop {
             dispatched += dispatches;
             self.sweep_kernel
-                .dispatch_repeated_bound(ctx, &set, wg, dispatches as u32)
-                .map_err(gpu_err)?;
+                .dispatch_repeated_bound(ctx, &set, wg, dispatches as u32)?;
             let states: Vec<ProbeStateGpu> =
-                read_buffer(ctx, &states_buf, probes.len()).map_err(gpu_err)?;
+                read_buffer(ctx, &states_buf, probes.len())?;
             let behind = states
                 .iter()
                 .filter(|s| s.stuck_step < 0 && (s.next_step as usize) < n_steps)
@@ -969,7 +929,7 @@ impl PoolSlot {
         let fuel_kg = f64::from(r.fuel_kg);
         let fuel_l = fuel_kg / v.engine.fuel_density_kg_per_l;
         let fuel_j = fuel_kg * v.engine.lhv_j_per_kg;
-        let (converged, off) = crate::evaluate::converged_verdict(
+        let (converged, off) = crate::eval::cpu::converged_verdict(
             Some(shot.converged),
             v.battery.soc_initial,
             f64::from(r.soc),
@@ -981,8 +941,8 @@ impl PoolSlot {
                 .iter()
                 .position(|x| f64::from(x[0]) > UNMET_TOL_NM)
                 .map(|k| c.time_s[k + 1]);
-            let follow = crate::sim::cannot_follow_reason(unmet_s, first);
-            reason = Some(crate::sim::reason_before(follow, reason));
+            let follow = crate::control::verdict::cannot_follow_reason(unmet_s, first);
+            reason = Some(crate::control::verdict::reason_before(follow, reason));
         }
         if reason.is_none() && r.stuck_step >= 0 {
             reason = Some(format!(
@@ -994,7 +954,7 @@ impl PoolSlot {
             design_id: self.design,
             design: v.name.clone(),
             cycle: c.name.clone(),
-            controller: "pmp".into(),
+            controller: GPU_CONTROLLER,
             mass_kg: v.mass.total_kg,
             fuel_kg,
             mpg: (fuel_l > 0.0).then(|| (distance_m / M_PER_MI) / (fuel_l / L_PER_GAL)),
@@ -1042,7 +1002,7 @@ fn same_probe(a: &ProbeGpu, b: &ProbeGpu) -> bool {
 /// Candidates a march searches at a step with this step info, as most steps do: the front's
 /// hull where there is one, else its staircase, else every admissible candidate.
 fn front_or_all(info: &[f32; 4]) -> f32 {
-    match crate::layout::step_info_front(info) {
+    match crate::kernels::abi::step_info_front(info) {
         (_, _, h) if h > 0 => h as f32,
         (s, _, _) if s > 0 => s as f32,
         _ => info[1],
@@ -1084,73 +1044,5 @@ fn march_of(r: &ProbeStateGpu, evaluations: u64) -> March {
         fuel_kg: f64::from(r.fuel_kg),
         evaluations,
         stuck_at: (r.stuck_step >= 0).then_some(r.stuck_step as usize),
-    }
-}
-
-/// Says once per process that `auto` fell back to the CPU.
-static FALLBACK_NOTICE: Once = Once::new();
-
-/// A backend opened once for many evaluations (a sweep's chunks): the GPU sweep with its
-/// device and pipelines, or the CPU reference path.
-pub struct Evaluator {
-    gpu: Option<GpuSweep>,
-}
-
-impl Evaluator {
-    /// Opens `backend` for `controller`: `auto` takes a GPU adapter with compute support and
-    /// otherwise the CPU path, saying so once on stderr. The GPU sweep runs `pmp` only.
-    pub fn open(backend: Backend, choice: &AdapterChoice, controller: &str) -> Result<Evaluator> {
-        let gpu = match backend {
-            Backend::Cpu => None,
-            Backend::Gpu => {
-                if controller != "pmp" {
-                    return Err(HevxError::Invalid(format!(
-                        "the GPU backend evaluates the pmp controller only, not `{controller}` (use --backend cpu)"
-                    )));
-                }
-                Some(GpuSweep::open(choice)?)
-            }
-            Backend::Auto => {
-                if controller != "pmp" {
-                    None
-                } else {
-                    match GpuSweep::open(choice) {
-                        Ok(g) => Some(g),
-                        Err(e) => {
-                            FALLBACK_NOTICE.call_once(|| {
-                                eprintln!("note: {e}; evaluating on the CPU instead")
-                            });
-                            None
-                        }
-                    }
-                }
-            }
-        };
-        Ok(Evaluator { gpu })
-    }
-
-    /// The GPU sweep, where this evaluator runs on one.
-    pub fn gpu(&self) -> Option<&GpuSweep> {
-        self.gpu.as_ref()
-    }
-
-    /// The records of every design on every cycle, and the name of what ran them.
-    pub fn evaluate(
-        &self,
-        designs: &[Design],
-        cycles: &[Cycle],
-        controller: &str,
-        opt: &OptimalParams,
-    ) -> Result<(Vec<EvalRecord>, String)> {
-        match &self.gpu {
-            Some(g) => Ok((g.evaluate(designs, cycles, opt)?, g.adapter())),
-            None => Ok((
-                evaluate_designs(designs, cycles, controller, opt)?,
-                format!(
-                    "CPU reference, {} rayon threads",
-                    rayon::current_num_threads()
-                ),
-            )),
-        }
     }
 }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use polars::prelude::*;
 
 use crate::error::{HevxError, Result};
-use crate::sim::TraceRow;
+use crate::eval::sim::TraceRow;
 
 /// A column of a table: a name with its unit, and its values.
 pub enum ColumnData {

@@ -9,7 +9,7 @@
 //! compared against.
 
 use crate::cycle::Step;
-use crate::layout::{
+use crate::kernels::abi::{
     candidate_slots, step_entries, DesignGpu, StepGpu, FRONT_CAPACITY, FRONT_TIE_BAND_KG_S,
     HULL_KEEP_KG_S, HULL_MAX, HULL_SLOT, MARCH_INFO_WORDS, STEP_INFO_HULL_UNIT,
 };
@@ -374,7 +374,7 @@ pub fn candidate_table_step(
 
 /// The march info of every row of a table (as the kernel writes it to `march_info`, from the
 /// rows' steps `steps`, `step_info` and regions of `table`): what `pmp_sweep` needs of a step
-/// before its search ([`crate::layout::MARCH_INFO_WORDS`] words: dt s, admissible
+/// before its search ([`crate::kernels::abi::MARCH_INFO_WORDS`] words: dt s, admissible
 /// candidates, staircase, `step_info.w`, the staircase's least power W, its most power's fuel
 /// kg/s and power W, the row's step: every row is tabulated here, so each is its own). Rows
 /// run design by design, a cycle's `steps` each.
@@ -416,7 +416,7 @@ pub fn candidate_hull_area(
     let slot = HULL_SLOT as usize;
     let mut area = vec![[0.0f32; 2]; step_info.len() * slot];
     for (row, i) in step_info.iter().enumerate() {
-        let (strict, _, hull) = crate::layout::step_info_front(i);
+        let (strict, _, hull) = crate::kernels::abi::step_info_front(i);
         let (strict, hull) = (strict as usize, hull as usize);
         if hull <= slot {
             let at = row * per_step + n_slots + strict;
@@ -456,7 +456,7 @@ mod tests {
     /// staircase, starts with the least power and is not built past its capacity.
     #[test]
     fn front_keeps_what_the_tie_rule_may_pick() {
-        let mut rng = crate::evaluate::SplitMix64(7);
+        let mut rng = crate::eval::cpu::SplitMix64(7);
         let band_max = FRONT_TIE_BAND_KG_S;
         let mut beyond = 0;
         for trial in 0..400 {
@@ -570,7 +570,7 @@ mod tests {
     /// rises, nearly straight), fuel in kg/s, power in W.
     #[test]
     fn hull_holds_the_least_h_and_its_ties_at_any_soc() {
-        let mut rng = crate::evaluate::SplitMix64(11);
+        let mut rng = crate::eval::cpu::SplitMix64(11);
         let (mut kept, mut total, mut interior, mut tied) = (0usize, 0usize, 0usize, 0usize);
         for trial in 0..300 {
             // A pack of U0 V and R0 Ω at its lowest voltage and highest resistance.
@@ -623,7 +623,8 @@ mod tests {
                 }
                 let q = 1e5f32;
                 // μ = −λ/(U·Q) about the slope of fuel against power.
-                let rate = |p: f32| crate::cpu::pmp_sweep::pmp_soc_rate(u, r, q, p).unwrap();
+                let rate =
+                    |p: f32| crate::kernels::pmp_sweep_twin::pmp_soc_rate(u, r, q, p).unwrap();
                 let mut lambda = -(rng.next_f64() as f32) * 1.5e-7 * u * q;
                 if n1 > 1 && rng.next_f64() < 0.5 {
                     // Or where two neighbours of the staircase tie (and what lies in line).

@@ -4,7 +4,7 @@
 //! every machine; an SVG names the `sans-serif` family and is drawn with the same layout.
 //!
 //! ```
-//! use hevx::plot::{line_panel, Figure, Series};
+//! use hevx::io::plot::{line_panel, Figure, Series};
 //! let s = Series { name: "y = x²".into(), points: (0..=10).map(|i| (i as f64, (i * i) as f64)).collect() };
 //! let fig = Figure::new(600, vec![(line_panel(&[s], "a parabola", "x", "y"), 300)]);
 //! let svg = fig.svg().unwrap();
@@ -21,11 +21,11 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::error::{HevxError, Result};
-use crate::trace::atomic_write;
+use crate::io::trace::atomic_write;
 
 /// The font family every text element uses (registered from the embedded DejaVu Sans).
 pub const FONT: &str = "sans-serif";
-static FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+static FONT_BYTES: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
 fn register_font() {

@@ -1,9 +1,9 @@
 //! The plot of one cycle simulation (`hevx simulate --plot`): speed, SOC and the engine's and
 //! ISA's shaft power over time, and the engine's operating points over its efficiency map.
 
+use crate::eval::sim::{Summary, TraceRow};
 use crate::model::engine::{engine_efficiency, engine_max_torque, Engine};
 use crate::model::vehicle::Vehicle;
-use crate::sim::{Summary, TraceRow};
 use crate::units::{mps_to_mph, radps_to_rpm};
 
 use plotters::style::RGBColor;

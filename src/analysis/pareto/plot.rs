@@ -3,7 +3,7 @@
 use polars::prelude::*;
 
 use crate::error::HevxError;
-use crate::plot::{Figure, Layer, Panel, GREY, PALETTE};
+use crate::io::plot::{Figure, Layer, Panel, GREY, PALETTE};
 
 use super::sql::{Objective, Sense};
 use super::{objective_values, polars_err, Result, RANK_COLUMN};

@@ -5,21 +5,21 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use crate::error::{usage, Context, Result};
 
 use crate::cycle;
-use crate::plot::{line_panel, Figure, Series};
-use crate::trace::{write_table, Format};
+use crate::io::plot::{line_panel, Figure, Series};
+use crate::io::trace::{write_table, Format};
 use crate::units::mps_to_mph;
 
-use super::linear::{resonance_range, resonance_sweep};
-use super::manoeuvre::{Scenario, MANOEUVRES};
-use super::metrics::Weighting;
-use super::sim::{drive, trace_table, DriveOptions, DriveSummary, DynTraceRow};
-use super::supervisor::RateLimits;
-use super::table::{rate_limit_table, table_rows, table_table, SEED_TABLE_B2};
-use super::torque_converter::TcMode;
-use super::{read_design, DynVehicle, DynamicParams};
+use crate::dynamic::linear::{resonance_range, resonance_sweep};
+use crate::dynamic::manoeuvre::{Scenario, MANOEUVRES};
+use crate::dynamic::metrics::Weighting;
+use crate::dynamic::sim::{drive, trace_table, DriveOptions, DriveSummary, DynTraceRow};
+use crate::dynamic::supervisor::RateLimits;
+use crate::dynamic::table::{rate_limit_table, table_rows, table_table, SEED_TABLE_B2};
+use crate::dynamic::torque_converter::TcMode;
+use crate::dynamic::{read_design, DynVehicle, DynamicParams};
 
 /// Arguments of `hevx drive`.
 #[derive(clap::Args, Debug, Clone)]
@@ -36,7 +36,7 @@ pub struct DriveArgs {
     pub cycle: Option<String>,
     /// Energy management: engine-only or rules.
     #[arg(long, default_value = "rules")]
-    pub controller: String,
+    pub controller: crate::control::ControllerKind,
     /// A rate limit on a control variable, KEY=VALUE (repeatable): air_rate_max_kg_s2,
     /// air_rate_min_kg_s2, isa_rate_max_nm_s, isa_rate_min_nm_s, brake_rate_max_nm_s,
     /// brake_rate_min_nm_s, cvt_rate_max_per_s, cvt_rate_min_per_s (upper limits > 0, lower < 0).
@@ -68,7 +68,7 @@ pub struct DriveTableArgs {
     pub design: PathBuf,
     /// Energy management: engine-only or rules.
     #[arg(long, default_value = "rules")]
-    pub controller: String,
+    pub controller: crate::control::ControllerKind,
     /// Frequency weighting of RMS, VDV and MTVV: bandpass (the seed's 1–32 Hz, as its
     /// Table 5.2) or wd (ISO 2631-1).
     #[arg(long, default_value = "bandpass")]
@@ -85,7 +85,11 @@ pub struct DriveTableArgs {
 }
 
 fn weighting(s: &str) -> Result<Weighting> {
-    Weighting::parse(s).with_context(|| format!("unknown weighting `{s}` (known: wd, bandpass)"))
+    Weighting::parse(s).ok_or_else(|| crate::HevxError::Unknown {
+        what: "weighting",
+        name: s.into(),
+        known: "wd, bandpass".into(),
+    })
 }
 
 fn params_with_step(mut p: DynamicParams, step: Option<f64>) -> Result<DynamicParams> {
@@ -114,20 +118,25 @@ pub fn run(args: DriveArgs) -> Result<()> {
     let scenario = match (&args.manoeuvre, &args.cycle) {
         (Some(m), None) => Scenario::manoeuvre(m)?,
         (None, Some(c)) => Scenario::cycle(cycle::resolve(c)?),
-        _ => bail!(
-            "give exactly one of --manoeuvre ({}) or --cycle NAME",
-            MANOEUVRES.join(", ")
-        ),
+        _ => {
+            return Err(usage(
+                "--manoeuvre, --cycle",
+                format!(
+                    "give exactly one of --manoeuvre ({}) or --cycle NAME",
+                    MANOEUVRES.join(", ")
+                ),
+            ))
+        }
     };
     if let Some(path) = &args.trace {
         Format::from_path(path)?;
     }
     if let Some(path) = &args.plot {
-        crate::plot::Format::from_path(path, "--plot")?;
-        crate::plot::check_folder(path, "--plot")?;
+        crate::io::plot::Format::from_path(path, "--plot")?;
+        crate::io::plot::check_folder(path, "--plot")?;
     }
     let opts = DriveOptions {
-        controller: args.controller.clone(),
+        controller: args.controller,
         limits,
         weighting: w,
         keep_trace: args.trace.is_some() || args.plot.is_some(),
@@ -274,7 +283,7 @@ pub fn run_table(args: DriveTableArgs) -> Result<()> {
     if let Some(path) = &args.out {
         Format::from_path(path)?;
     }
-    let rows = rate_limit_table(&design, &params, &args.controller, w)?;
+    let rows = rate_limit_table(&design, &params, args.controller, w)?;
     let v = DynVehicle::new(&design, &params);
     let omega = 2000.0 * crate::units::RADPS_PER_RPM;
     let mut res = Vec::new();
@@ -282,7 +291,7 @@ pub fn run_table(args: DriveTableArgs) -> Result<()> {
         (TcMode::Locked, SEED_TABLE_B2[0]),
         (TcMode::Open, SEED_TABLE_B2[1]),
     ] {
-        let sweep = resonance_sweep(&v, tc, 18, omega).map_err(anyhow::Error::msg)?;
+        let sweep = resonance_sweep(&v, tc, 18, omega).map_err(crate::HevxError::Invalid)?;
         res.push((tc, resonance_range(&sweep), seed, sweep));
     }
     if let Some(path) = &args.out {

@@ -5,14 +5,15 @@ use std::path::Path;
 
 use polars::prelude::*;
 
-use crate::plot::{check_folder, Format};
-use crate::trace::atomic_write;
+use crate::io::plot::{check_folder, Format};
+use crate::io::trace::atomic_write;
 
-use super::sql::{check_filter_syntax, parse_objectives};
-use super::{
+use crate::analysis::pareto::sql::{check_filter_syntax, parse_objectives};
+use crate::analysis::pareto::{
     baseline_row, default_output, front_figure, labels, objective_values, pareto_ranks_counted,
-    polars_err, read_parquet, Result, RANK_COLUMN,
+    polars_err, read_parquet, RANK_COLUMN,
 };
+use crate::error::{file_error, usage, Result};
 
 /// Rows of the front printed by the text summary.
 const SUMMARY_ROWS: usize = 20;
@@ -33,12 +34,12 @@ fn fmt_num(v: f64) -> String {
 
 /// The key-value metadata of a Parquet file (empty when it has none), less the `ARROW:` keys
 /// the writer itself keeps there (the Arrow schema, which would hide the added `rank` column).
-fn parquet_metadata(path: &Path) -> anyhow::Result<Vec<(String, String)>> {
-    let file = std::fs::File::open(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+fn parquet_metadata(path: &Path) -> crate::Result<Vec<(String, String)>> {
+    let file = std::fs::File::open(path).map_err(|e| crate::HevxError::io(path, e))?;
     let mut reader = ParquetReader::new(file);
     let meta = reader
         .get_metadata()
-        .map_err(|e| anyhow::anyhow!("{}: not a readable Parquet file: {e}", path.display()))?;
+        .map_err(|e| file_error(path, format!("not a readable Parquet file: {e}")))?;
     Ok(meta
         .key_value_metadata()
         .iter()
@@ -62,9 +63,12 @@ fn provenance(
         ("pareto_filter", filter.unwrap_or("").to_string()),
         (
             "pareto_hevx_version",
-            crate::provenance::VERSION.to_string(),
+            crate::io::provenance::VERSION.to_string(),
         ),
-        ("pareto_hevx_commit", crate::provenance::COMMIT.to_string()),
+        (
+            "pareto_hevx_commit",
+            crate::io::provenance::COMMIT.to_string(),
+        ),
     ];
     let mut out: Vec<(String, String)> = inherited
         .into_iter()
@@ -74,7 +78,7 @@ fn provenance(
     out
 }
 
-/// `hevx pareto FILE`: reads the results Parquet, ranks it (see [`super::pareto_ranks`]), writes
+/// `hevx pareto FILE`: reads the results Parquet, ranks it (see [`crate::analysis::pareto::pareto_ranks`]), writes
 /// the ranked rows as Parquet (default `<stem>.pareto.parquet` beside the input) through a
 /// temporary file and a rename, with the input's key-value metadata and the ranking's own
 /// (`pareto_input`, `pareto_objectives`, `pareto_filter`, `pareto_hevx_version`,
@@ -88,7 +92,7 @@ pub fn run_pareto(
     out: Option<&Path>,
     plot: Option<&Path>,
     json: bool,
-) -> anyhow::Result<()> {
+) -> crate::Result<()> {
     // Everything that can be checked before reading is checked first.
     let objs = parse_objectives(objectives)?;
     if let Some(f) = filter {
@@ -97,19 +101,21 @@ pub fn run_pareto(
     if let Some(p) = plot {
         Format::from_path(p, "--plot")?;
         if objs.len() < 2 {
-            anyhow::bail!(
-                "--plot {}: a plot needs at least two objectives, --objectives `{objectives}` has one",
-                p.display()
-            );
+            return Err(usage(
+                &format!("--plot {}", p.display()),
+                format!(
+                    "a plot needs at least two objectives, --objectives `{objectives}` has one"
+                ),
+            ));
         }
     }
     let out_path = match out {
         Some(p) => {
             if extension(p).as_deref() != Some("parquet") {
-                anyhow::bail!(
-                    "--out {}: the ranked table is written as Parquet (use a .parquet file name)",
-                    p.display()
-                );
+                return Err(usage(
+                    &format!("--out {}", p.display()),
+                    "the ranked table is written as Parquet (use a .parquet file name)",
+                ));
             }
             p.to_path_buf()
         }
@@ -123,22 +129,21 @@ pub fn run_pareto(
     let df = read_parquet(input)?;
     let metadata = provenance(input, objectives, filter, parquet_metadata(input)?);
     if df.height() == 0 {
-        anyhow::bail!("{}: the file has no rows", input.display());
+        return Err(file_error(input, "the file has no rows"));
     }
-    let (ranked, counts) = pareto_ranks_counted(&df, &objs, filter)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", input.display()))?;
+    let (ranked, counts) =
+        pareto_ranks_counted(&df, &objs, filter).map_err(|e| file_error(input, e.to_string()))?;
     if ranked.height() == 0 {
         let has_feasible = df.schema().contains("feasible");
-        anyhow::bail!(
-            "{}: no designs left to rank: {} rows, {} {}, {} {}, {} with every objective present (not null or NaN)",
-            input.display(),
+        return Err(file_error(input, format!(
+            "no designs left to rank: {} rows, {} {}, {} {}, {} with every objective present (not null or NaN)",
             counts.input,
             counts.feasible,
             if has_feasible { "feasible" } else { "considered (no `feasible` column)" },
             counts.filtered,
             filter.map_or("(no filter)".to_string(), |f| format!("pass the filter `{f}`")),
             counts.ranked
-        );
+        )));
     }
 
     let mut to_write = ranked.clone();
@@ -175,7 +180,7 @@ pub fn run_pareto(
         };
         front_figure(&ranked, &objs, baseline)?
             .write(p)
-            .map_err(|e| anyhow::anyhow!("--plot {}: {e}", p.display()))?;
+            .map_err(|e| usage(&format!("--plot {}", p.display()), e.to_string()))?;
     }
 
     // The front.

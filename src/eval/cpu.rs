@@ -5,12 +5,12 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::control::{self, OptimalParams};
+use crate::control::verdict::{cannot_follow_reason, soc_miss_reason, CHARGE_SUSTAINING_TOL};
+use crate::control::{self, ControllerKind, OptimalParams};
 use crate::cycle::Cycle;
 use crate::design::Design;
 use crate::error::Result;
-use crate::model::Vehicle;
-use crate::sim::simulate;
+use crate::eval::sim::simulate;
 
 /// The result of one design on one cycle.
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -19,7 +19,7 @@ pub struct EvalRecord {
     pub design_id: usize,
     pub design: String,
     pub cycle: String,
-    pub controller: String,
+    pub controller: ControllerKind,
     pub mass_kg: f64,
     pub fuel_kg: f64,
     pub mpg: Option<f64>,
@@ -53,12 +53,7 @@ pub fn converged_verdict(
 ) -> (Option<bool>, Option<String>) {
     let off = soc_final - soc_initial;
     match converged {
-        Some(true) if off.abs() > tol => (
-            Some(false),
-            Some(format!(
-                "not charge-sustaining: SOC(t_f) − SOC(0) = {off:+.5} beyond the tolerance {tol}"
-            )),
-        ),
+        Some(true) if off.abs() > tol => (Some(false), Some(soc_miss_reason(off, tol))),
         c => (c, None),
     }
 }
@@ -67,22 +62,20 @@ pub fn converged_verdict(
 pub fn evaluate_designs(
     designs: &[Design],
     cycles: &[Cycle],
-    controller: &str,
+    controller: ControllerKind,
     opt: &OptimalParams,
 ) -> Result<Vec<EvalRecord>> {
-    // Reject a bad controller name or settings once, before any work.
-    if let Some(d) = designs.first() {
-        control::build_with(controller, d, opt)?;
-    }
+    // Reject bad settings once, before any work.
+    opt.validate()?;
     let per_design: Vec<Result<Vec<EvalRecord>>> = designs
         .par_iter()
         .enumerate()
         .map(|(id, d)| {
-            let v = Vehicle::new(d);
+            let v = d.vehicle();
             cycles
                 .iter()
                 .map(|c| {
-                    let mut ctrl = control::build_with(controller, d, opt)?;
+                    let mut ctrl = control::build_with(controller, &d.rules, opt)?;
                     let s = simulate(&v, c, ctrl.as_mut(), false).summary;
                     let mut reason = s.control.infeasible_reason.clone();
                     let (converged, off) = converged_verdict(
@@ -99,27 +92,25 @@ pub fn evaluate_designs(
                     // put ΔE/E_fuel beyond 1 % with SOC back where it started).
                     let sustaining = match converged {
                         Some(ok) => ok,
-                        None if controller == "dp" => {
+                        None if controller == ControllerKind::Dp => {
                             (s.soc_final - s.soc_initial).abs() <= opt.soc_tolerance * (1.0 + 1e-9)
                         }
                         None => s.charge_sustaining,
                     };
-                    if reason.is_none() && !sustaining && controller == "dp" {
-                        reason = Some(format!(
-                            "not charge-sustaining: SOC(t_f) − SOC(0) = {:+.5} beyond the tolerance {}",
+                    if reason.is_none() && !sustaining && controller == ControllerKind::Dp {
+                        reason = Some(soc_miss_reason(
                             s.soc_final - s.soc_initial,
-                            opt.soc_tolerance
+                            opt.soc_tolerance,
                         ));
                     }
                     if reason.is_none() && !sustaining {
                         reason = Some(format!(
                             "not charge-sustaining: ΔE/E_fuel = {:+.4} (limit ±{})",
-                            s.delta_e_over_fuel,
-                            crate::sim::CHARGE_SUSTAINING_TOL
+                            s.delta_e_over_fuel, CHARGE_SUSTAINING_TOL
                         ));
                     }
                     if reason.is_none() && s.unmet_demand_s > 0.0 {
-                        reason = Some(crate::sim::cannot_follow_reason(s.unmet_demand_s, None));
+                        reason = Some(cannot_follow_reason(s.unmet_demand_s, None));
                     }
                     if reason.is_none() && s.infeasible_steps > 0 {
                         reason = Some(format!("{} steps broke a hard limit", s.infeasible_steps));
@@ -128,7 +119,7 @@ pub fn evaluate_designs(
                         design_id: id,
                         design: s.design.clone(),
                         cycle: s.cycle.clone(),
-                        controller: s.controller.clone(),
+                        controller: s.controller,
                         mass_kg: s.mass_kg,
                         fuel_kg: s.fuel_kg,
                         mpg: s.mpg,

@@ -3,7 +3,7 @@
 //! entry 2 candidates, as `candidate_table` leaves them). (The reference, in f64, is
 //! `control::pmp::pmp_march`; this twin shows what the kernel computes, bit for bit in intent.)
 
-use crate::layout::{
+use crate::kernels::abi::{
     front_counts, DesignGpu, ProbeGpu, ProbeStateGpu, SweepParamsGpu, MARCH_INFO_WORDS,
 };
 
@@ -228,14 +228,14 @@ fn pmp_tie_fold(
 }
 
 /// Tie band, kg/s, above which ties toward a lower SOC search every admissible candidate: the
-/// front holds what may tie within [`crate::layout::FRONT_TIE_BAND_KG_S`] (less the f32 floor
+/// front holds what may tie within [`crate::kernels::abi::FRONT_TIE_BAND_KG_S`] (less the f32 floor
 /// of the band). Mirrors `PMP_FRONT_TIE_BAND` in `shaders/pmp_sweep.wgsl`.
 pub const PMP_FRONT_TIE_BAND: f32 = 1.05e-6;
 /// Tie band, kg/s, up to which ties toward a lower SOC search the staircase alone (mirrors
 /// `PMP_STRICT_TIE_BAND` in `shaders/pmp_sweep.wgsl`).
 pub const PMP_STRICT_TIE_BAND: f32 = 1e-8;
 /// Tie band, kg/s, up to which a step may search the staircase's hull alone: half what the
-/// hull keeps ([`crate::layout::HULL_KEEP_KG_S`]), the rest a margin for f32 rounding
+/// hull keeps ([`crate::kernels::abi::HULL_KEEP_KG_S`]), the rest a margin for f32 rounding
 /// (mirrors `PMP_HULL_BAND` in `shaders/pmp_sweep.wgsl`).
 pub const PMP_HULL_BAND: f32 = 1e-8;
 
@@ -355,7 +355,7 @@ pub fn pmp_sweep_probe(
     counts: &mut SearchCounts,
 ) -> ProbeStateGpu {
     let d = &designs[probe.design as usize];
-    let frozen = probe.costate == crate::layout::COSTATE_CONSTANT;
+    let frozen = probe.costate == crate::kernels::abi::COSTATE_CONSTANT;
     let n_steps = params.n_steps as usize;
     let n_slots = params.n_slots as usize;
     let per_step = n_slots + params.front_capacity as usize;
@@ -590,7 +590,7 @@ mod tests {
     /// rate, with many equal values, on any number of lanes.
     #[test]
     fn lane_reductions_equal_one_scan_in_order() {
-        let mut rng = crate::evaluate::SplitMix64(3);
+        let mut rng = crate::eval::cpu::SplitMix64(3);
         for trial in 0..2000 {
             let n = 1 + trial % 70;
             let hs: Vec<f32> = (0..n)
@@ -659,11 +659,10 @@ mod tests {
     use crate::control::candidates::cycle_candidates;
     use crate::control::pmp::{pmp_march, BatteryModel, Tie};
     use crate::control::OptimalParams;
-    use crate::cpu::candidate_table::{candidate_march_info, candidate_table};
     use crate::design::Design;
-    use crate::layout::candidate_slots;
-    use crate::layout::{StepGpu, STEP_INFO_HULL_UNIT};
-    use crate::model::Vehicle;
+    use crate::kernels::abi::candidate_slots;
+    use crate::kernels::abi::{StepGpu, STEP_INFO_HULL_UNIT};
+    use crate::kernels::candidate_table_twin::{candidate_march_info, candidate_table};
 
     /// The f32 twin marches like the f64 reference: same fuel and final SOC at the same
     /// λ0 within f32 accuracy, for a hybrid and for the small battery.
@@ -673,7 +672,7 @@ mod tests {
         for strings in [5, 2] {
             let mut d = Design::baseline();
             d.battery.strings = strings;
-            let v = Vehicle::new(&d);
+            let v = d.vehicle();
             let c = crate::cycle::built_in("udds").unwrap();
             let steps = c.steps();
             let reference = cycle_candidates(&v, &c, opt.ratios, opt.torques);
@@ -682,7 +681,7 @@ mod tests {
             // Same admissible candidates per step, in the same order.
             let n_slots = candidate_slots(opt.ratios, opt.torques) as usize;
             for (k, st) in reference.steps.iter().enumerate() {
-                let per_step = crate::layout::step_entries(n_slots as u32) as usize;
+                let per_step = crate::kernels::abi::step_entries(n_slots as u32) as usize;
                 let row: Vec<_> = raw[k * per_step..k * per_step + n_slots]
                     .iter()
                     .filter(|e| e[0] >= 0.0)
@@ -727,7 +726,11 @@ mod tests {
             assert!(sum_front * 3.0 < sum_adm, "{sum_front} of {sum_adm}");
             let params = SweepParamsGpu {
                 n_probes: 1,
-                ..SweepParamsGpu::for_cycle(steps.len(), &opt, crate::layout::march_loop_budget(1))
+                ..SweepParamsGpu::for_cycle(
+                    steps.len(),
+                    &opt,
+                    crate::kernels::pmp_sweep::march_loop_budget(1),
+                )
             };
             let designs = [DesignGpu::from_vehicle(&v)];
             // At λ0 = −0.7 SOC rides its ceiling, where the window shuts out the front's
@@ -754,7 +757,7 @@ mod tests {
                     lambda0: lambda0 as f32,
                     tie_soc: 0.7,
                     tie_band_kg_s: 1e-9,
-                    costate: crate::layout::COSTATE_SOC_DEPENDENT,
+                    costate: crate::kernels::abi::COSTATE_SOC_DEPENDENT,
                 };
                 let g = pmp_sweep(&params, 8, &designs, &table, &info, &[probe])[0];
                 // Marching the front chooses what marching every candidate chooses.
@@ -822,7 +825,7 @@ mod tests {
                     tie,
                 );
                 let constant = ProbeGpu {
-                    costate: crate::layout::COSTATE_CONSTANT,
+                    costate: crate::kernels::abi::COSTATE_CONSTANT,
                     ..probe
                 };
                 let ge = pmp_sweep(&params, 8, &designs, &table, &info, &[constant])[0];

@@ -4,9 +4,10 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use crate::control::ControllerKind;
 use crate::error::Result;
-use crate::evaluate::EvalRecord;
-use crate::trace::{atomic_write, write_csv, Table};
+use crate::eval::cpu::EvalRecord;
+use crate::io::trace::{atomic_write, write_csv, Table};
 
 /// Differences between two backends' records of the same (design, cycle) pairs.
 #[derive(Debug, Clone, Serialize, Default)]
@@ -72,7 +73,7 @@ pub fn compare(gpu: &[EvalRecord], cpu: &[EvalRecord], soc_tolerance: f64) -> Pa
 /// Writes both backends' records side by side as CSV (atomically, through Polars' writer, so
 /// that a reason holding a comma or a quote is quoted correctly). A missing co-state is empty.
 pub fn write_pairs(path: &Path, gpu: &[EvalRecord], cpu: &[EvalRecord]) -> Result<()> {
-    use crate::trace::ColumnData::{Bool, OptF64, OptStr, Str, F64, U32};
+    use crate::io::trace::ColumnData::{Bool, OptF64, OptStr, Str, F64, U32};
     let pairs: Vec<(&EvalRecord, &EvalRecord)> = gpu.iter().zip(cpu).collect();
     let f = |g: &dyn Fn(&(&EvalRecord, &EvalRecord)) -> f64| F64(pairs.iter().map(g).collect());
     let table = Table::named(vec![
@@ -162,7 +163,7 @@ pub struct OptimalRow {
     /// than that (DP against its refinement and against the shootings) bring each result to
     /// DP's final SOC along it first: the first-order change of the optimal fuel with the
     /// final SOC is the co-state (a fixed conversion efficiency, as in
-    /// `crate::sim::soc_corrected_fuel_kg`, misprices it by tenths of a percent for large packs).
+    /// `crate::control::verdict::soc_corrected_fuel_kg`, misprices it by tenths of a percent for large packs).
     pub marginal_kg_per_soc: f64,
     /// `pmp`, `ecms` and refined DP brought to DP's final SOC (NaN where not run).
     pub pmp_fuel_at_dp_soc_kg: f64,
@@ -200,16 +201,21 @@ pub fn optimality_study(
     refine: u32,
     gpu: Option<&[EvalRecord]>,
 ) -> Result<Vec<OptimalRow>> {
-    use crate::evaluate::evaluate_designs;
-    let pmp = evaluate_designs(designs, cycles, "pmp", opt)?;
-    let ecms = evaluate_designs(designs, cycles, "ecms", opt)?;
-    let dp = evaluate_designs(designs, cycles, "dp", opt)?;
+    use crate::eval::cpu::evaluate_designs;
+    let pmp = evaluate_designs(designs, cycles, ControllerKind::Pmp, opt)?;
+    let ecms = evaluate_designs(designs, cycles, ControllerKind::Ecms, opt)?;
+    let dp = evaluate_designs(designs, cycles, ControllerKind::Dp, opt)?;
     let dp_fine = if refine > 1 {
         let fine = crate::control::OptimalParams {
             dp_soc_step: opt.dp_soc_step / f64::from(refine),
             ..opt.clone()
         };
-        Some(evaluate_designs(designs, cycles, "dp", &fine)?)
+        Some(evaluate_designs(
+            designs,
+            cycles,
+            ControllerKind::Dp,
+            &fine,
+        )?)
     } else {
         None
     };
@@ -367,7 +373,10 @@ pub fn summarise_optimal(rows: &[OptimalRow], soc_tolerance: f64) -> Vec<Optimal
                 ecms_converged: rs.iter().filter(|r| r.ecms_converged).count(),
                 pmp_won_by_ecms_costate: rs
                     .iter()
-                    .filter(|r| r.pmp_converged && r.pmp_costate_model.as_deref() == Some("ecms"))
+                    .filter(|r| {
+                        r.pmp_converged
+                            && r.pmp_costate_model.as_deref() == Some(ControllerKind::Ecms.name())
+                    })
                     .count(),
                 pmp_gap_max: max_p99(&pmp_gaps).0,
                 pmp_gap_p99: max_p99(&pmp_gaps).1,

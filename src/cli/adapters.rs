@@ -1,9 +1,9 @@
 //! `hevx adapters`: the adapters wgpu finds, their key limits, and the one a run would use.
 
-use anyhow::Result;
+use crate::error::Result;
 use serde::Serialize;
 
-use super::device::{list_adapters, preferred_adapter, AdapterChoice, AdapterReport};
+use crate::gpu::device::{list_adapters, preferred_adapter, AdapterChoice, AdapterReport};
 
 #[derive(Serialize)]
 struct Listing {
@@ -69,7 +69,7 @@ pub fn adapters(json: bool) -> Result<()> {
                 a.name.clone(),
                 a.backend.clone(),
                 a.device_type.clone(),
-                super::device::driver_label(&a.driver, &a.driver_info),
+                crate::gpu::device::driver_label(&a.driver, &a.driver_info),
                 if a.compute_shaders { "yes" } else { "no" }.to_string(),
                 match a.subgroup_lanes {
                     Some([lo, hi]) if lo == hi => lo.to_string(),
