@@ -56,7 +56,20 @@ step() {
 
 "$bin" --version >"$out/version.txt" || exit 2
 step adapters "$bin" adapters --json
-step validate "$bin" validate --designs "$n_validate" --cycles udds,hwfet,nycc --json
+# `hevx validate` exits 1 when parity fails, having written its report: that is a verdict,
+# not a step that could not run.
+t0=$SECONDS
+"$bin" validate --designs "$n_validate" --cycles udds,hwfet,nycc --json \
+    >"$out/validate.json" 2>"$out/validate.stderr"
+rc=$?
+case $rc in
+    0 | 1) echo "gpu-check: validate done in $((SECONDS - t0)) s" >&2 ;;
+    *)
+        echo "gpu-check: validate failed (exit $rc); see $out/validate.stderr" >&2
+        cat "$out/validate.stderr" >&2
+        exit 2
+        ;;
+esac
 step bench-udds "$bin" bench --backend gpu --designs "$n_bench" --cycles udds --json
 step bench-udds-hwfet "$bin" bench --backend gpu --designs "$n_bench" --cycles udds,hwfet --json
 
@@ -82,12 +95,7 @@ for name in ["bench-udds", "bench-udds-hwfet"]:
         f"({b['wall_s']:.1f} s), march workgroup {b.get('gpu_march_workgroup')}, pool {g.get('pool')} designs, "
         f"{g.get('probes_marched')} probes marched in {g.get('rounds')} rounds"
     )
-ok = (
-    r["fuel_rel_p99"] <= 0.0005
-    and r["fuel_rel_max"] <= 0.02
-    and r["feasibility_disagreements"] == 0
-    and r["gpu_soc_out_of_tolerance"] == 0
-)
+ok = v["parity_holds"]
 lines.append("parity: " + ("held" if ok else "FAILED"))
 text = "\n".join(lines) + "\n"
 (out / "summary.txt").write_text(text)

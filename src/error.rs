@@ -60,6 +60,9 @@ pub enum HevxError {
         #[source]
         source: Box<HevxError>,
     },
+    /// The GPU sweep and the CPU reference disagree beyond what parity allows.
+    #[error("the GPU and the CPU reference disagree: {0}")]
+    Parity(String),
     /// Anything else the simulation itself rejects, said in words.
     #[error("{0}")]
     Invalid(String),

@@ -28,6 +28,44 @@ pub struct ParityReport {
     pub differing: Vec<(usize, String)>,
 }
 
+/// Largest 99th percentile of the GPU's relative fuel difference from the CPU reference that
+/// parity allows.
+pub const PARITY_FUEL_P99: f64 = 5e-4;
+/// Largest relative fuel difference of any pair that parity allows.
+pub const PARITY_FUEL_MAX: f64 = 0.02;
+
+impl ParityReport {
+    /// What breaks parity, if anything: a 99th percentile above [`PARITY_FUEL_P99`], a pair
+    /// above [`PARITY_FUEL_MAX`], a verdict apart, or a GPU final SOC beyond the tolerance.
+    pub fn failures(&self) -> Vec<String> {
+        let mut f = Vec::new();
+        if self.fuel_rel_p99 > PARITY_FUEL_P99 {
+            f.push(format!(
+                "99th percentile of the fuel difference {:.4} % above {:.4} %",
+                100.0 * self.fuel_rel_p99,
+                100.0 * PARITY_FUEL_P99
+            ));
+        }
+        if self.fuel_rel_max > PARITY_FUEL_MAX {
+            f.push(format!(
+                "largest fuel difference {:.4} % above {:.4} %",
+                100.0 * self.fuel_rel_max,
+                100.0 * PARITY_FUEL_MAX
+            ));
+        }
+        if self.feasibility_disagreements > 0 {
+            f.push(format!("{} verdicts apart", self.feasibility_disagreements));
+        }
+        if self.gpu_soc_out_of_tolerance > 0 {
+            f.push(format!(
+                "{} GPU final SOCs beyond the tolerance",
+                self.gpu_soc_out_of_tolerance
+            ));
+        }
+        f
+    }
+}
+
 /// Compares `gpu` against `cpu` (the same designs and cycles in the same order).
 pub fn compare(gpu: &[EvalRecord], cpu: &[EvalRecord], soc_tolerance: f64) -> ParityReport {
     let mut r = ParityReport::default();

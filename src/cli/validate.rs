@@ -39,6 +39,7 @@ pub fn cmd_validate(
         "gpu_s": gpu_s,
         "cpu_s": cpu_s,
         "report": report,
+        "parity_holds": report.failures().is_empty(),
     });
     if json {
         println!("{}", serde_json::to_string_pretty(&j)?);
@@ -70,7 +71,12 @@ pub fn cmd_validate(
             report.feasibility_disagreements
         );
     }
-    Ok(())
+    let failures = report.failures();
+    if failures.is_empty() {
+        Ok(())
+    } else {
+        Err(crate::HevxError::Parity(failures.join("; ")))
+    }
 }
 
 /// `hevx validate --against dp`: the optimality study of `crate::analysis::validate::optimality_study`.

@@ -101,7 +101,27 @@ pub fn pmp_soc_penalty(b: &Battery, opt: &OptimalParams, soc: f64) -> f64 {
     }
 }
 
-/// λ' = −∂H/∂SOC for the candidate of terminal power `p_batt`, kg/s.
+/// λ' = −∂H/∂SOC = −λ·∂(dSOC/dt)/∂SOC (`dsdot`), less the slope γ1 of the penalty above
+/// `soc_max` or plus γ2 below `soc_min` (seed eq 5.21), kg/s, in the caller's float: the f64
+/// controllers and the march kernel's f32 twin (`src/kernels/pmp_sweep_twin.rs`) share it.
+pub fn costate_rate_at<F: num_traits::Float>(
+    lambda: F,
+    dsdot: F,
+    soc: F,
+    (soc_min, soc_max): (F, F),
+    (gamma_high, gamma_low): (F, F),
+) -> F {
+    let rate = -lambda * dsdot;
+    if soc > soc_max {
+        rate - gamma_high
+    } else if soc < soc_min {
+        rate + gamma_low
+    } else {
+        rate
+    }
+}
+
+/// λ' = −∂H/∂SOC for the candidate of terminal power `p_batt`, kg/s ([`costate_rate_at`]).
 pub fn pmp_costate_rate(
     b: &Battery,
     opt: &OptimalParams,
@@ -111,12 +131,13 @@ pub fn pmp_costate_rate(
 ) -> f64 {
     // ∂(dSOC/dt)/∂SOC = −(∂I/∂SOC)/Q.
     let dsdot = -battery_current_dsoc(b, soc, p_batt) / b.capacity_c;
-    let mut rate = -lambda * dsdot;
-    if soc > b.soc_max {
-        rate -= opt.gamma_high_kg_s;
-    } else if soc < b.soc_min {
-        rate += opt.gamma_low_kg_s;
-    }
+    let rate = costate_rate_at(
+        lambda,
+        dsdot,
+        soc,
+        (b.soc_min, b.soc_max),
+        (opt.gamma_high_kg_s, opt.gamma_low_kg_s),
+    );
     if rate.is_finite() {
         rate
     } else {

@@ -4,6 +4,7 @@
 //!
 //! `docs/model.md` §10.1 (brake-by-wire).
 
+use crate::check::Range;
 use serde::{Deserialize, Serialize};
 
 /// `[dynamic.brake]` section of a design file.
@@ -34,6 +35,24 @@ pub fn brake_torque_rate(p: &BrakeParams, torque: f64, torque_req: f64) -> f64 {
 /// Tractive force at the wheels of a moving vehicle, N (eq 4.64).
 pub fn brake_tractive_force(t_wheel: f64, t_brake: f64, wheel_radius: f64) -> f64 {
     (t_wheel - t_brake) / wheel_radius
+}
+
+impl BrakeParams {
+    /// The range of each `[dynamic.brake]` key.
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        vec![
+            (
+                "dynamic.brake.time_constant_s",
+                self.time_constant_s,
+                Range::Positive,
+            ),
+            (
+                "dynamic.brake.max_torque_nm",
+                self.max_torque_nm,
+                Range::Positive,
+            ),
+        ]
+    }
 }
 
 #[cfg(test)]

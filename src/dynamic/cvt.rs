@@ -16,6 +16,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::check::Range;
 use crate::model::cvt::Cvt;
 
 /// `[dynamic.cvt]` section of a design file.
@@ -68,6 +69,29 @@ pub fn cvt_secondary_accel(
     };
     let a = (k * ratio * t_in - torque_load) / (j3 + k * j_up * ratio * ratio);
     (a, t_in - j_up * ratio * a)
+}
+
+impl CvtDynParams {
+    /// The range of each `[dynamic.cvt]` key.
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        vec![
+            (
+                "dynamic.cvt.time_constant_s",
+                self.time_constant_s,
+                Range::Positive,
+            ),
+            (
+                "dynamic.cvt.primary_inertia_kg_m2",
+                self.primary_inertia_kg_m2,
+                Range::Positive,
+            ),
+            (
+                "dynamic.cvt.secondary_inertia_kg_m2",
+                self.secondary_inertia_kg_m2,
+                Range::Positive,
+            ),
+        ]
+    }
 }
 
 #[cfg(test)]

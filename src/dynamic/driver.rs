@@ -12,6 +12,7 @@
 //! so that the PID only corrects (hevx addition, `feedforward`); on the seed's steep-ramp
 //! manoeuvres the pedal saturates either way.
 
+use crate::check::Range;
 use serde::{Deserialize, Serialize};
 
 /// `[dynamic.driver]` section of a design file.
@@ -84,6 +85,30 @@ impl Driver {
             self.integral += error * dt;
         }
         unsat.clamp(-1.0, 1.0)
+    }
+}
+
+impl DriverParams {
+    /// The range of each `[dynamic.driver]` key.
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        vec![
+            (
+                "dynamic.driver.kp_per_mps",
+                self.kp_per_mps,
+                Range::NonNegative,
+            ),
+            ("dynamic.driver.ki_per_m", self.ki_per_m, Range::NonNegative),
+            (
+                "dynamic.driver.kd_per_mps2",
+                self.kd_per_mps2,
+                Range::NonNegative,
+            ),
+            (
+                "dynamic.driver.standstill_brake_pedal",
+                self.standstill_brake_pedal,
+                Range::UnitInterval,
+            ),
+        ]
     }
 }
 

@@ -20,6 +20,7 @@
 //! acts on the twist rate only, so it costs nothing at steady state. Set it to 0 for the seed's
 //! damper alone.
 
+use crate::check::Range;
 use serde::{Deserialize, Serialize};
 
 /// `[dynamic.driveshaft]` section of a design file.
@@ -59,6 +60,34 @@ pub fn driveshaft_torque(p: &DriveshaftParams, t_spring: f64, omega_ds: f64, ome
     t_spring
         + (p.damping_linear_nm_s_rad + p.lumped_damping_nm_s_rad) * dw
         + p.damping_quadratic_nm_s2_rad2 * dw * dw.abs()
+}
+
+impl DriveshaftParams {
+    /// The range of each `[dynamic.driveshaft]` key.
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        vec![
+            (
+                "dynamic.driveshaft.stiffness_nm_rad",
+                self.stiffness_nm_rad,
+                Range::Positive,
+            ),
+            (
+                "dynamic.driveshaft.damping_linear_nm_s_rad",
+                self.damping_linear_nm_s_rad,
+                Range::NonNegative,
+            ),
+            (
+                "dynamic.driveshaft.lumped_damping_nm_s_rad",
+                self.lumped_damping_nm_s_rad,
+                Range::NonNegative,
+            ),
+            (
+                "dynamic.driveshaft.damping_quadratic_nm_s2_rad2",
+                self.damping_quadratic_nm_s2_rad2,
+                Range::NonNegative,
+            ),
+        ]
+    }
 }
 
 #[cfg(test)]

@@ -54,6 +54,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::check::Range;
 use crate::model::engine::{engine_fuel_rate, engine_max_torque, engine_min_torque, Engine};
 
 /// `[dynamic.engine]` section of a design file.
@@ -325,6 +326,74 @@ pub fn manifold_pressure_for_flow(e: &DynEngine, omega: f64, m_cyl: f64) -> f64 
         return -c / b;
     }
     (-b + (b * b - 4.0 * a * c).max(0.0).sqrt()) / (2.0 * a)
+}
+
+impl EngineDynParams {
+    /// The range of each `[dynamic.engine]` key.
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        vec![
+            (
+                "dynamic.engine.etb_time_constant_s",
+                self.etb_time_constant_s,
+                Range::Positive,
+            ),
+            (
+                "dynamic.engine.manifold_volume_l",
+                self.manifold_volume_l,
+                Range::Positive,
+            ),
+            (
+                "dynamic.engine.manifold_temperature_k",
+                self.manifold_temperature_k,
+                Range::Positive,
+            ),
+            (
+                "dynamic.engine.gas_constant_j_kg_k",
+                self.gas_constant_j_kg_k,
+                Range::Positive,
+            ),
+            (
+                "dynamic.engine.ambient_pressure_pa",
+                self.ambient_pressure_pa,
+                Range::Positive,
+            ),
+            (
+                "dynamic.engine.air_fuel_ratio",
+                self.air_fuel_ratio,
+                Range::Positive,
+            ),
+            (
+                "dynamic.engine.wot_manifold_pressure_ratio",
+                self.wot_manifold_pressure_ratio,
+                Range::Fraction,
+            ),
+            (
+                "dynamic.engine.crank_inertia_kg_m2",
+                self.crank_inertia_kg_m2,
+                Range::Positive,
+            ),
+            (
+                "dynamic.engine.damping_nm_s_rad",
+                self.damping_nm_s_rad,
+                Range::NonNegative,
+            ),
+            (
+                "dynamic.engine.fire_speed_rpm",
+                self.fire_speed_rpm,
+                Range::Positive,
+            ),
+            (
+                "dynamic.engine.stall_speed_rpm",
+                self.stall_speed_rpm,
+                Range::Positive,
+            ),
+            (
+                "dynamic.engine.idle_governor_gain_nm_s_rad",
+                self.idle_governor_gain_nm_s_rad,
+                Range::NonNegative,
+            ),
+        ]
+    }
 }
 
 #[cfg(test)]

@@ -8,6 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::check::Range;
 use crate::model::isa::{isa_electrical_power, isa_max_torque, Isa};
 
 /// `[dynamic.isa]` section of a design file.
@@ -41,6 +42,17 @@ pub fn isa_applied_torque(m: &Isa, omega: f64, torque: f64) -> f64 {
 /// Battery terminal power for the applied torque at ω, with the accessory load, W (> 0 drawn).
 pub fn isa_terminal_power(m: &Isa, omega: f64, torque: f64) -> f64 {
     isa_electrical_power(m, omega.max(0.0), torque) + m.aux_power_w
+}
+
+impl IsaDynParams {
+    /// The range of each `[dynamic.isa]` key.
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        vec![(
+            "dynamic.isa.time_constant_s",
+            self.time_constant_s,
+            Range::Positive,
+        )]
+    }
 }
 
 #[cfg(test)]

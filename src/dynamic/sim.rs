@@ -29,6 +29,7 @@ use super::supervisor::{Observation, RateLimits, Requests, Supervisor};
 use super::torque_converter::{tc_clutch_capacity, TcMode};
 use super::vehicle::{ix, rk4_step, slip_target, AirHistory, Discrete, DynVehicle, Inputs};
 use super::DynamicParams;
+use crate::check::Range;
 use crate::dynamic::driver::Driver;
 
 /// `[dynamic.integrator]` section of a design file.
@@ -790,4 +791,33 @@ pub fn trace_table(rows: &[DynTraceRow]) -> Table {
         ("soc", f(|r| r.soc)),
         ("battery_power_w", f(|r| r.battery_power_w)),
     ])
+}
+
+impl IntegratorParams {
+    /// The range of each `[dynamic.integrator]` key.
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        vec![
+            ("dynamic.integrator.step_s", self.step_s, Range::Positive),
+            (
+                "dynamic.integrator.jerk_period_s",
+                self.jerk_period_s,
+                Range::Positive,
+            ),
+            (
+                "dynamic.integrator.trace_period_s",
+                self.trace_period_s,
+                Range::Positive,
+            ),
+            (
+                "dynamic.integrator.mtvv_window_s",
+                self.mtvv_window_s,
+                Range::Positive,
+            ),
+            (
+                "dynamic.integrator.slip_flip_torque_nm",
+                self.slip_flip_torque_nm,
+                Range::NonNegative,
+            ),
+        ]
+    }
 }

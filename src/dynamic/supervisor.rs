@@ -43,6 +43,7 @@ use crate::model::vehicle::{vehicle_crank_request, vehicle_step, Decision, Deman
 
 use super::engine::air_request_for_torque;
 use super::vehicle::DynVehicle;
+use crate::check::Range;
 
 /// `[dynamic.supervisor]` section of a design file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -732,6 +733,59 @@ impl Supervisor {
             force_n: force,
             mode,
         }
+    }
+}
+
+impl SupervisorParams {
+    /// The range of each `[dynamic.supervisor]` key.
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        vec![
+            (
+                "dynamic.supervisor.control_period_s",
+                self.control_period_s,
+                Range::Positive,
+            ),
+            (
+                "dynamic.supervisor.pedal_force_headroom",
+                self.pedal_force_headroom,
+                Range::Positive,
+            ),
+            (
+                "dynamic.supervisor.launch_speed_mps",
+                self.launch_speed_mps,
+                Range::Positive,
+            ),
+            (
+                "dynamic.supervisor.redline_margin",
+                self.redline_margin,
+                Range::UnitInterval,
+            ),
+            (
+                "dynamic.supervisor.ratio_hold_tolerance",
+                self.ratio_hold_tolerance,
+                Range::NonNegative,
+            ),
+            (
+                "dynamic.supervisor.lockup_hysteresis_radps",
+                self.lockup_hysteresis_radps,
+                Range::NonNegative,
+            ),
+            (
+                "dynamic.supervisor.engine_min_on_s",
+                self.engine_min_on_s,
+                Range::NonNegative,
+            ),
+            (
+                "dynamic.supervisor.engine_min_off_s",
+                self.engine_min_off_s,
+                Range::NonNegative,
+            ),
+            (
+                "dynamic.supervisor.fmax_ratios",
+                f64::from(self.fmax_ratios),
+                Range::Positive,
+            ),
+        ]
     }
 }
 

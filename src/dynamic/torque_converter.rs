@@ -21,6 +21,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::check::Range;
 use crate::model::torque_converter::{torque_converter_open_torques, TorqueConverter};
 
 /// `[dynamic.torque_converter]` section of a design file.
@@ -129,6 +130,29 @@ pub fn tc_clutch_friction(tc: &DynTorqueConverter, capacity: f64, slip: f64) -> 
 /// (s* − s)/τ_slip for the target s*.
 pub fn tc_slip_rate(tc: &DynTorqueConverter, slip: f64, target: f64) -> f64 {
     (target - slip) / tc.slip_tau
+}
+
+impl TcDynParams {
+    /// The range of each `[dynamic.torque_converter]` key.
+    pub fn checks(&self) -> Vec<(&'static str, f64, Range)> {
+        vec![
+            (
+                "dynamic.torque_converter.lockup_engage_time_s",
+                self.lockup_engage_time_s,
+                Range::Positive,
+            ),
+            (
+                "dynamic.torque_converter.slip_time_constant_s",
+                self.slip_time_constant_s,
+                Range::Positive,
+            ),
+            (
+                "dynamic.torque_converter.clutch_smoothing_radps",
+                self.clutch_smoothing_radps,
+                Range::Positive,
+            ),
+        ]
+    }
 }
 
 #[cfg(test)]

@@ -12,6 +12,20 @@ use crate::model::torque_converter::TcState;
 use crate::model::vehicle::{vehicle_demand, vehicle_step, Outcome, Vehicle};
 use crate::units::{radps_to_rpm, J_PER_KWH, L_PER_GAL, MPS_PER_KMH, M_PER_MI};
 
+/// Fuel economy of `fuel_l` litres over `distance_m`, miles per US gallon (None without fuel).
+pub fn mpg(fuel_l: f64, distance_m: f64) -> Option<f64> {
+    (fuel_l > 0.0).then(|| (distance_m / M_PER_MI) / (fuel_l / L_PER_GAL))
+}
+
+/// Fuel consumption of `fuel_l` litres over `distance_m`, L/100 km (0 over no distance).
+pub fn l_per_100km(fuel_l: f64, distance_m: f64) -> f64 {
+    if distance_m > 0.0 {
+        fuel_l / (distance_m / 1e5)
+    } else {
+        0.0
+    }
+}
+
 /// Battery energy below which a run that burnt no fuel counts as charge-balanced, J (1 mJ).
 const BALANCED_J: f64 = 1e-3;
 
@@ -289,8 +303,6 @@ pub fn simulate(
     let reported = |x: f64| if physical { x } else { f64::NAN };
     let fuel_kg = reported(e.fuel_j / vehicle.engine.lhv_j_per_kg);
     let fuel_l = fuel_kg / vehicle.engine.fuel_density_kg_per_l;
-    let miles = distance_m / M_PER_MI;
-    let mpg = |litres: f64| (litres > 0.0).then(|| miles / (litres / L_PER_GAL));
     let delta_e = e.battery_terminal_j;
     let delta_e_over_fuel = reported(if e.fuel_j > 0.0 {
         delta_e / e.fuel_j
@@ -317,12 +329,8 @@ pub fn simulate(
         distance_km: distance_m / 1e3,
         fuel_kg,
         fuel_l,
-        mpg: mpg(fuel_l),
-        l_per_100km: if distance_m > 0.0 {
-            fuel_l / (distance_m / 1e5)
-        } else {
-            0.0
-        },
+        mpg: mpg(fuel_l, distance_m),
+        l_per_100km: l_per_100km(fuel_l, distance_m),
         soc_initial: b.soc_initial,
         soc_final: reported(soc),
         battery_delta_e_j: delta_e,
@@ -331,7 +339,10 @@ pub fn simulate(
         physical,
         battery_stored_delta_e_j: stored,
         fuel_soc_corrected_kg: corrected_kg,
-        mpg_soc_corrected: mpg(corrected_kg / vehicle.engine.fuel_density_kg_per_l),
+        mpg_soc_corrected: mpg(
+            corrected_kg / vehicle.engine.fuel_density_kg_per_l,
+            distance_m,
+        ),
         tractive_energy_pos_kwh: e.tractive_positive_j / J_PER_KWH,
         friction_brake_energy_kwh: e.friction_brake_j / J_PER_KWH,
         unmet_demand_s: unmet_s,

@@ -3,16 +3,21 @@
 //! entry 2 candidates, as `candidate_table` leaves them). (The reference, in f64, is
 //! `control::pmp::pmp_march`; this twin shows what the kernel computes, bit for bit in intent.)
 
+use crate::control::pmp::costate_rate_at;
 use crate::kernels::abi::{
     front_counts, DesignGpu, ProbeGpu, ProbeStateGpu, SweepParamsGpu, MARCH_INFO_WORDS,
 };
+use crate::model::battery::{current_at, current_dsoc_at, ocv_at, resistance_at};
+
+// The battery of `shaders/shared/model.wgsl` in f32: the model's own formulas
+// (`src/model/battery.rs`) at the kernel's precision, with its f32 rating margin.
 
 fn battery_ocv(d: &DesignGpu, soc: f32) -> f32 {
-    d.bat_ocv_full_v - d.bat_ocv_slope_v * (1.0 - soc)
+    ocv_at(d.bat_ocv_full_v, d.bat_ocv_slope_v, soc)
 }
 
 fn battery_resistance(d: &DesignGpu, soc: f32) -> f32 {
-    d.bat_resistance_full_ohm + d.bat_resistance_slope_ohm * (1.0 - soc)
+    resistance_at(d.bat_resistance_full_ohm, d.bat_resistance_slope_ohm, soc)
 }
 
 /// (amps, ok).
@@ -20,19 +25,21 @@ fn battery_current(d: &DesignGpu, soc: f32, p: f32) -> (f32, bool) {
     if p.abs() > d.bat_power_max_w * (1.0 + 1e-7) {
         return (0.0, false);
     }
-    let u = battery_ocv(d, soc);
-    let r = battery_resistance(d, soc);
-    let disc = u * u - 4.0 * r * p;
-    if disc < 0.0 {
-        return (0.0, false);
+    match current_at(battery_ocv(d, soc), battery_resistance(d, soc), p) {
+        Some(i) => (i, true),
+        None => (0.0, false),
     }
-    (2.0 * p / (u + disc.sqrt()), true)
 }
 
 fn battery_current_dsoc(d: &DesignGpu, soc: f32, p: f32) -> f32 {
     let i = battery_current(d, soc, p).0;
-    let root = battery_ocv(d, soc) - 2.0 * battery_resistance(d, soc) * i;
-    -(i * d.bat_ocv_slope_v + i * i * d.bat_resistance_slope_ohm) / root
+    current_dsoc_at(
+        battery_ocv(d, soc),
+        battery_resistance(d, soc),
+        i,
+        d.bat_ocv_slope_v,
+        d.bat_resistance_slope_ohm,
+    )
 }
 
 /// dSOC/dt for terminal power `p` at (U, R), or None beyond the voltage limit (−I/Q in one
@@ -44,13 +51,13 @@ pub fn pmp_soc_rate(u: f32, r: f32, q: f32, p: f32) -> Option<f32> {
 
 fn pmp_costate_rate(params: &SweepParamsGpu, d: &DesignGpu, soc: f32, lambda: f32, p: f32) -> f32 {
     let dsdot = -battery_current_dsoc(d, soc, p) / d.bat_capacity_c;
-    let mut rate = -lambda * dsdot;
-    if soc > d.bat_soc_max {
-        rate -= params.gamma_high_kg_s;
-    } else if soc < d.bat_soc_min {
-        rate += params.gamma_low_kg_s;
-    }
-    rate
+    costate_rate_at(
+        lambda,
+        dsdot,
+        soc,
+        (d.bat_soc_min, d.bat_soc_max),
+        (params.gamma_high_kg_s, params.gamma_low_kg_s),
+    )
 }
 
 /// Loop iterations llvmpipe counts for one step over `n` entries in the kernel on `lanes`
@@ -342,7 +349,9 @@ impl SearchCounts {
 /// One subgroup of the kernel on `lanes` lanes: from `state.next_step` toward `step_end`,
 /// stopping before a step that would take its loops past `loop_budget`. Each lane folds its
 /// share of a step's entries (lane l: l, l + lanes, …) and the lanes' results are reduced, as
-/// the kernel's lanes do. What each step searched is counted into `counts`.
+/// the kernel's lanes do. What each step searched is counted into `counts`. One long function
+/// on purpose: it follows the kernel's `main` statement for statement, so that the two are read
+/// side by side.
 #[allow(clippy::too_many_arguments)]
 pub fn pmp_sweep_probe(
     params: &SweepParamsGpu,

@@ -8,6 +8,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use num_traits::Float;
+
 use crate::check::Range;
 
 /// `[battery]` section of a design file.
@@ -191,14 +193,45 @@ impl Battery {
     }
 }
 
+/// U_o(SOC) = U_full − U_slope·(1 − SOC), V (eq 4.26), in the caller's float: the f64 model
+/// and the GPU kernels' f32 twins (`src/kernels/pmp_sweep_twin.rs`) share this formula.
+pub fn ocv_at<F: Float>(u_full: F, u_slope: F, soc: F) -> F {
+    u_full - u_slope * (F::one() - soc)
+}
+
+/// R_i(SOC) = R_full + R_slope·(1 − SOC), Ω (eq 4.27), in the caller's float.
+pub fn resistance_at<F: Float>(r_full: F, r_slope: F, soc: F) -> F {
+    r_full + r_slope * (F::one() - soc)
+}
+
+/// The current for terminal power `p` at open-circuit voltage `u` and resistance `r`, A (eq
+/// 4.25): the root of R·I² − U·I + P = 0 written without cancellation, 2·P/(U + √(U² − 4·R·P));
+/// None beyond the voltage limit U² < 4·R·P. In the caller's float.
+pub fn current_at<F: Float>(u: F, r: F, p: F) -> Option<F> {
+    let two = F::one() + F::one();
+    let disc = u * u - (two + two) * r * p;
+    if disc < F::zero() {
+        return None;
+    }
+    Some(two * p / (u + disc.sqrt()))
+}
+
+/// ∂I/∂SOC at constant terminal power for current `i` at (`u`, `r`) with dU/dSOC = `u_slope`
+/// and dR/dSOC = −`r_slope` (see [`battery_current_dsoc`]), in the caller's float.
+pub fn current_dsoc_at<F: Float>(u: F, r: F, i: F, u_slope: F, r_slope: F) -> F {
+    let two = F::one() + F::one();
+    let root = u - two * r * i; // = √(U² − 4·R·P)
+    -(i * u_slope + i * i * r_slope) / root
+}
+
 /// Pack open-circuit voltage U_o(SOC), V (eq 4.26).
 pub fn battery_ocv(b: &Battery, soc: f64) -> f64 {
-    b.ocv_full_v - b.ocv_slope_v * (1.0 - soc)
+    ocv_at(b.ocv_full_v, b.ocv_slope_v, soc)
 }
 
 /// Pack internal resistance R_i(SOC), Ω (eq 4.27).
 pub fn battery_resistance(b: &Battery, soc: f64) -> f64 {
-    b.resistance_full_ohm + b.resistance_slope_ohm * (1.0 - soc)
+    resistance_at(b.resistance_full_ohm, b.resistance_slope_ohm, soc)
 }
 
 /// Current for terminal power `p_batt` (> 0 discharging), A (eq 4.25); NaN when infeasible
@@ -207,14 +240,7 @@ pub fn battery_current(b: &Battery, soc: f64, p_batt: f64) -> f64 {
     if p_batt.abs() > b.power_max_w * (1.0 + 1e-9) {
         return f64::NAN;
     }
-    let u = battery_ocv(b, soc);
-    let r = battery_resistance(b, soc);
-    let disc = u * u - 4.0 * r * p_batt;
-    if disc < 0.0 {
-        return f64::NAN;
-    }
-    // (U − √disc)/(2R) written without cancellation: 2·P/(U + √disc).
-    2.0 * p_batt / (u + disc.sqrt())
+    current_at(battery_ocv(b, soc), battery_resistance(b, soc), p_batt).unwrap_or(f64::NAN)
 }
 
 /// ∂I/∂SOC at constant terminal power, A per unit SOC: from R·I² − U·I + P = 0,
@@ -222,10 +248,13 @@ pub fn battery_current(b: &Battery, soc: f64, p_batt: f64) -> f64 {
 /// Used by the co-state equation λ' = −∂H/∂SOC. NaN where the current is infeasible.
 pub fn battery_current_dsoc(b: &Battery, soc: f64, p_batt: f64) -> f64 {
     let i = battery_current(b, soc, p_batt);
-    let u = battery_ocv(b, soc);
-    let r = battery_resistance(b, soc);
-    let root = u - 2.0 * r * i; // = √(U² − 4·R·P)
-    -(i * b.ocv_slope_v + i * i * b.resistance_slope_ohm) / root
+    current_dsoc_at(
+        battery_ocv(b, soc),
+        battery_resistance(b, soc),
+        i,
+        b.ocv_slope_v,
+        b.resistance_slope_ohm,
+    )
 }
 
 /// Change of the energy stored in the pack between two states of charge, J (> 0 when
@@ -251,6 +280,44 @@ pub fn battery_power_limits(b: &Battery, soc: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The formulas the GPU twins run in f32 give the f64 model's values to f32 precision, on
+    /// seeded random packs and powers across the pack ratings, discharging and charging.
+    #[test]
+    fn the_f32_battery_is_the_f64_battery_to_f32_precision() {
+        let mut rng = crate::eval::cpu::SplitMix64(5);
+        for _ in 0..2000 {
+            let u_full = 50.0 + 400.0 * rng.next_f64();
+            let u_slope = 0.3 * u_full * rng.next_f64();
+            let r_full = 0.05 + 0.5 * rng.next_f64();
+            let r_slope = r_full * rng.next_f64();
+            let soc = rng.next_f64();
+            let u = ocv_at(u_full, u_slope, soc);
+            let r = resistance_at(r_full, r_slope, soc);
+            // Up to 90 % of the matched-load power U²/4R, either way.
+            let p = (2.0 * rng.next_f64() - 1.0) * 0.9 * u * u / (4.0 * r);
+            let f = |x: f64| x as f32;
+            let u32_ = ocv_at(f(u_full), f(u_slope), f(soc));
+            let r32 = resistance_at(f(r_full), f(r_slope), f(soc));
+            assert!((f64::from(u32_) / u - 1.0).abs() < 1e-6);
+            assert!((f64::from(r32) / r - 1.0).abs() < 1e-6);
+            let i = current_at(u, r, p).expect("within the voltage limit");
+            let i32_ = current_at(u32_, r32, f(p)).expect("within the voltage limit");
+            assert!(
+                (f64::from(i32_) - i).abs() <= 1e-4 * i.abs().max(1.0),
+                "{i32_} vs {i}"
+            );
+            let d = current_dsoc_at(u, r, i, u_slope, r_slope);
+            let d32 = current_dsoc_at(u32_, r32, i32_, f(u_slope), f(r_slope));
+            assert!(
+                (f64::from(d32) - d).abs() <= 1e-3 * d.abs().max(1e-3),
+                "{d32} vs {d}"
+            );
+        }
+        // Beyond the voltage limit neither gives a current.
+        assert!(current_at(100.0f64, 1.0, 2600.0).is_none());
+        assert!(current_at(100.0f32, 1.0, 2600.0).is_none());
+    }
 
     fn base() -> Battery {
         Battery::new(&BatteryParams::default())
