@@ -47,6 +47,7 @@ struct DesignGpu {
     isa_k1: f32,
     isa_efficiency: f32,
     isa_aux_power_w: f32,
+    isa_brake_blend_limit: f32,
     bat_ocv_full_v: f32,
     bat_ocv_slope_v: f32,
     bat_resistance_full_ohm: f32,
@@ -56,7 +57,6 @@ struct DesignGpu {
     bat_soc_initial: f32,
     bat_soc_min: f32,
     bat_soc_max: f32,
-    _pad0: f32,
     _pad1: f32,
     _pad2: f32,
 }

@@ -193,7 +193,11 @@ fn isa_step_torque(d: DesignGpu, omega: f32, p_lo: f32, p_hi: f32, driven: bool,
     if !discharge {
         lim.y = 0.0;
     }
-    let want = request - engine_torque;
+    var asked = request;
+    if request < 0.0 {
+        asked = d.isa_brake_blend_limit * request;
+    }
+    let want = asked - engine_torque;
     return IsaStep(clamp(want, lim.x, lim.y), want < lim.x - 1e-6 && request > 0.0);
 }
 

@@ -78,6 +78,7 @@ gpu_struct! {
         pub isa_k1: f32,
         pub isa_efficiency: f32,
         pub isa_aux_power_w: f32,
+        pub isa_brake_blend_limit: f32,
         // Battery pack.
         pub bat_ocv_full_v: f32,
         pub bat_ocv_slope_v: f32,
@@ -88,7 +89,6 @@ gpu_struct! {
         pub bat_soc_initial: f32,
         pub bat_soc_min: f32,
         pub bat_soc_max: f32,
-        pub _pad0: f32,
         pub _pad1: f32,
         pub _pad2: f32,
     }
@@ -146,6 +146,7 @@ impl DesignGpu {
             isa_k1: f(m.k1),
             isa_efficiency: f(m.efficiency),
             isa_aux_power_w: f(m.aux_power_w),
+            isa_brake_blend_limit: f(m.brake_blend_limit),
             bat_ocv_full_v: f(b.ocv_full_v),
             bat_ocv_slope_v: f(b.ocv_slope_v),
             bat_resistance_full_ohm: f(b.resistance_full_ohm),
@@ -155,7 +156,6 @@ impl DesignGpu {
             bat_soc_initial: f(b.soc_initial),
             bat_soc_min: f(b.soc_min),
             bat_soc_max: f(b.soc_max),
-            _pad0: 0.0,
             _pad1: 0.0,
             _pad2: 0.0,
         }

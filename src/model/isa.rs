@@ -32,6 +32,11 @@ pub struct IsaParams {
     /// Accessory electric load on the battery P_aux, W. Baseline 0 (assumed). Range
     /// [0, 50 000] W.
     pub aux_power_w: f64,
+    /// Brake-blending limit β, –: the largest share of a step's braking demand at the wheels
+    /// the ISA may regenerate; the friction brakes take the rest, as stability control asks of
+    /// many vehicles. Baseline 1 (the ISA may take all of it, within its envelope). Range
+    /// [0, 1].
+    pub brake_blend_limit: f64,
 }
 
 impl Default for IsaParams {
@@ -43,6 +48,7 @@ impl Default for IsaParams {
             loss_k1: 0.005,
             intrinsic_efficiency: 0.95,
             aux_power_w: 0.0,
+            brake_blend_limit: 1.0,
         }
     }
 }
@@ -73,6 +79,11 @@ impl IsaParams {
                 self.aux_power_w,
                 Range::Within(0.0, 50_000.0),
             ),
+            (
+                "isa.brake_blend_limit",
+                self.brake_blend_limit,
+                Range::UnitInterval,
+            ),
         ]
     }
 }
@@ -92,6 +103,8 @@ pub struct Isa {
     pub efficiency: f64,
     /// P_aux, W.
     pub aux_power_w: f64,
+    /// β, –: the largest share of a braking request the ISA regenerates.
+    pub brake_blend_limit: f64,
 }
 
 impl Isa {
@@ -104,6 +117,7 @@ impl Isa {
             k1: p.loss_k1,
             efficiency: p.intrinsic_efficiency,
             aux_power_w: p.aux_power_w,
+            brake_blend_limit: p.brake_blend_limit,
         }
     }
 
@@ -166,7 +180,8 @@ pub fn isa_torque_limits(m: &Isa, omega: f64, p_batt_min: f64, p_batt_max: f64) 
 }
 
 /// The ISA's torque in one step (seed Table 5.1): what the crankshaft request `request` asks
-/// beyond the engine's `engine_torque`, within [`isa_torque_limits`] at ω with the battery's
+/// beyond the engine's `engine_torque` — of a braking request (< 0) only the share β
+/// (`brake_blend_limit`, `docs/model.md` §5), the friction brakes taking the rest — within [`isa_torque_limits`] at ω with the battery's
 /// terminal-power limits `(p_lo, p_hi)`, each side only where the decision allows it
 /// (`charge`, `discharge`). Returns the ISA torque and whether the engine gives more than the
 /// request plus what the ISA can absorb (a driving request the step cannot balance).
@@ -192,7 +207,12 @@ pub fn isa_step_torque(
     if !discharge {
         hi = 0.0;
     }
-    let want = request - engine_torque;
+    let asked = if request < 0.0 {
+        m.brake_blend_limit * request
+    } else {
+        request
+    };
+    let want = asked - engine_torque;
     // min then max, not `f64::clamp`, which panics where lo > hi.
     (want.min(hi).max(lo), want < lo - 1e-9 && request > 0.0)
 }
