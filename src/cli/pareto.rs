@@ -13,6 +13,7 @@ use crate::analysis::pareto::{
     baseline_row, default_output, front_figure, labels, objective_values, pareto_ranks_counted,
     polars_err, read_parquet, RANK_COLUMN,
 };
+use crate::analysis::pareto::{Objective, RowCounts};
 use crate::error::{file_error, usage, Result};
 
 /// Rows of the front printed by the text summary.
@@ -183,39 +184,101 @@ pub fn run_pareto(
             .map_err(|e| usage(&format!("--plot {}", p.display()), e.to_string()))?;
     }
 
-    // The front.
-    let rank = ranked
-        .column(RANK_COLUMN)
-        .and_then(|c| c.u32().cloned())
-        .map_err(polars_err)?;
-    let fronts = rank.max().unwrap_or(0);
-    let on_front: Vec<usize> = rank
-        .iter()
-        .enumerate()
-        .filter(|(_, r)| *r == Some(1))
-        .map(|(i, _)| i)
-        .collect();
-    let names = labels(&ranked)?;
-    let values: Vec<Vec<Option<f64>>> = objs
-        .iter()
-        .map(|o| objective_values(&ranked, o))
-        .collect::<Result<_>>()?;
-    let ranges: Vec<(f64, f64)> = values
-        .iter()
-        .map(|v| {
-            on_front
-                .iter()
-                .filter_map(|&i| v[i])
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
-                    (lo.min(x), hi.max(x))
-                })
-        })
-        .collect();
-
+    let report = FrontReport::new(
+        input, &out_path, plot, filter, &counts, &ranked, &objs, base_label, base_rank,
+    )?;
     if json {
-        let objectives_json: Vec<_> = objs
+        println!("{}", serde_json::to_string_pretty(&report.json())?);
+    } else {
+        print!("{}", report.text());
+    }
+    Ok(())
+}
+
+/// What `hevx pareto` says of a ranking: the counts, the front's designs and the range of each
+/// objective over them, and the baseline's rank.
+struct FrontReport<'a> {
+    input: &'a Path,
+    out_path: &'a Path,
+    plot: Option<&'a Path>,
+    filter: Option<&'a str>,
+    counts: &'a RowCounts,
+    objs: &'a [Objective],
+    fronts: u32,
+    /// Rows of the ranked frame on the first front.
+    on_front: Vec<usize>,
+    names: Vec<String>,
+    /// Each objective's value on every ranked row.
+    values: Vec<Vec<Option<f64>>>,
+    /// Each objective's (least, most) over the front.
+    ranges: Vec<(f64, f64)>,
+    base_label: Option<String>,
+    base_rank: Option<u32>,
+}
+
+impl<'a> FrontReport<'a> {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        input: &'a Path,
+        out_path: &'a Path,
+        plot: Option<&'a Path>,
+        filter: Option<&'a str>,
+        counts: &'a RowCounts,
+        ranked: &DataFrame,
+        objs: &'a [Objective],
+        base_label: Option<String>,
+        base_rank: Option<u32>,
+    ) -> Result<FrontReport<'a>> {
+        let rank = ranked
+            .column(RANK_COLUMN)
+            .and_then(|c| c.u32().cloned())
+            .map_err(polars_err)?;
+        let fronts = rank.max().unwrap_or(0);
+        let on_front: Vec<usize> = rank
             .iter()
-            .zip(&ranges)
+            .enumerate()
+            .filter(|(_, r)| *r == Some(1))
+            .map(|(i, _)| i)
+            .collect();
+        let names = labels(ranked)?;
+        let values: Vec<Vec<Option<f64>>> = objs
+            .iter()
+            .map(|o| objective_values(ranked, o))
+            .collect::<Result<_>>()?;
+        let ranges: Vec<(f64, f64)> = values
+            .iter()
+            .map(|v| {
+                on_front
+                    .iter()
+                    .filter_map(|&i| v[i])
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                        (lo.min(x), hi.max(x))
+                    })
+            })
+            .collect();
+        Ok(FrontReport {
+            input,
+            out_path,
+            plot,
+            filter,
+            counts,
+            objs,
+            fronts,
+            on_front,
+            names,
+            values,
+            ranges,
+            base_label,
+            base_rank,
+        })
+    }
+
+    /// The report as `--json` prints it.
+    fn json(&self) -> serde_json::Value {
+        let objectives_json: Vec<_> = self
+            .objs
+            .iter()
+            .zip(&self.ranges)
             .map(|(o, (lo, hi))| {
                 serde_json::json!({
                     "column": o.column, "sense": o.sense.as_str(),
@@ -223,96 +286,102 @@ pub fn run_pareto(
                 })
             })
             .collect();
-        let front_json: Vec<_> = on_front
+        let front_json: Vec<_> = self
+            .on_front
             .iter()
             .map(|&i| {
                 let mut m = serde_json::Map::new();
-                m.insert("design".into(), names[i].clone().into());
-                for (o, v) in objs.iter().zip(&values) {
+                m.insert("design".into(), self.names[i].clone().into());
+                for (o, v) in self.objs.iter().zip(&self.values) {
                     m.insert(o.column.clone(), serde_json::json!(v[i]));
                 }
                 serde_json::Value::Object(m)
             })
             .collect();
-        let doc = serde_json::json!({
-            "input": input.display().to_string(),
-            "output": out_path.display().to_string(),
-            "plot": plot.map(|p| p.display().to_string()),
-            "filter": filter,
+        let counts = self.counts;
+        serde_json::json!({
+            "input": self.input.display().to_string(),
+            "output": self.out_path.display().to_string(),
+            "plot": self.plot.map(|p| p.display().to_string()),
+            "filter": self.filter,
             "rows": counts.input,
             "feasible": counts.feasible,
             "passed_filter": counts.filtered,
             "ranked": counts.ranked,
-            "fronts": fronts,
-            "front_size": on_front.len(),
-            "baseline": base_label,
-            "baseline_rank": base_rank,
+            "fronts": self.fronts,
+            "front_size": self.on_front.len(),
+            "baseline": self.base_label,
+            "baseline_rank": self.base_rank,
             "objectives": objectives_json,
             "front": front_json,
-        });
-        println!("{}", serde_json::to_string_pretty(&doc)?);
-        return Ok(());
+        })
     }
 
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "{}: {} rows, {} feasible, {} {}, {} ranked into {fronts} fronts",
-        input.display(),
-        counts.input,
-        counts.feasible,
-        counts.filtered,
-        filter.map_or("(no filter)".to_string(), |f| format!("pass `{f}`")),
-        counts.ranked
-    );
-    let _ = writeln!(s, "Pareto front: {} designs", on_front.len());
-    for (o, (lo, hi)) in objs.iter().zip(&ranges) {
+    /// The report as text: the counts, the front's ranges, the baseline and the first
+    /// [`SUMMARY_ROWS`] designs of the front.
+    fn text(&self) -> String {
+        let (counts, objs, on_front, names) = (self.counts, self.objs, &self.on_front, &self.names);
+        let fronts = self.fronts;
+        let mut s = String::new();
         let _ = writeln!(
             s,
-            "  {} {}: {} .. {}",
-            o.sense.as_str(),
-            o.column,
-            fmt_num(*lo),
-            fmt_num(*hi)
+            "{}: {} rows, {} feasible, {} {}, {} ranked into {fronts} fronts",
+            self.input.display(),
+            counts.input,
+            counts.feasible,
+            counts.filtered,
+            self.filter
+                .map_or("(no filter)".to_string(), |f| format!("pass `{f}`")),
+            counts.ranked
         );
-    }
-    if let Some(name) = &base_label {
-        let _ = writeln!(
-            s,
-            "baseline `{name}`: {}",
-            base_rank.map_or(
-                "not ranked (infeasible, filtered out or incomplete)".into(),
-                |r| { format!("rank {r}") }
-            )
-        );
-    }
-    let w0 = on_front
-        .iter()
-        .take(SUMMARY_ROWS)
-        .map(|&i| names[i].len())
-        .max()
-        .unwrap_or(0)
-        .max("design".len());
-    let _ = write!(s, "  {:<w0$}", "design");
-    for o in &objs {
-        let _ = write!(s, "  {:>w$}", o.column, w = o.column.len().max(10));
-    }
-    s.push('\n');
-    for &i in on_front.iter().take(SUMMARY_ROWS) {
-        let _ = write!(s, "  {:<w0$}", names[i]);
-        for (o, v) in objs.iter().zip(&values) {
-            let cell = v[i].map_or("null".into(), fmt_num);
-            let _ = write!(s, "  {:>w$}", cell, w = o.column.len().max(10));
+        let _ = writeln!(s, "Pareto front: {} designs", on_front.len());
+        for (o, (lo, hi)) in objs.iter().zip(&self.ranges) {
+            let _ = writeln!(
+                s,
+                "  {} {}: {} .. {}",
+                o.sense.as_str(),
+                o.column,
+                fmt_num(*lo),
+                fmt_num(*hi)
+            );
+        }
+        if let Some(name) = &self.base_label {
+            let _ = writeln!(
+                s,
+                "baseline `{name}`: {}",
+                self.base_rank.map_or(
+                    "not ranked (infeasible, filtered out or incomplete)".into(),
+                    |r| { format!("rank {r}") }
+                )
+            );
+        }
+        let w0 = on_front
+            .iter()
+            .take(SUMMARY_ROWS)
+            .map(|&i| names[i].len())
+            .max()
+            .unwrap_or(0)
+            .max("design".len());
+        let _ = write!(s, "  {:<w0$}", "design");
+        for o in objs {
+            let _ = write!(s, "  {:>w$}", o.column, w = o.column.len().max(10));
         }
         s.push('\n');
+        for &i in on_front.iter().take(SUMMARY_ROWS) {
+            let _ = write!(s, "  {:<w0$}", names[i]);
+            for (o, v) in objs.iter().zip(&self.values) {
+                let cell = v[i].map_or("null".into(), fmt_num);
+                let _ = write!(s, "  {:>w$}", cell, w = o.column.len().max(10));
+            }
+            s.push('\n');
+        }
+        if on_front.len() > SUMMARY_ROWS {
+            let _ = writeln!(s, "  … {} more on the front", on_front.len() - SUMMARY_ROWS);
+        }
+        let _ = writeln!(s, "wrote {}", self.out_path.display());
+        if let Some(p) = self.plot {
+            let _ = writeln!(s, "wrote {}", p.display());
+        }
+        s
     }
-    if on_front.len() > SUMMARY_ROWS {
-        let _ = writeln!(s, "  … {} more on the front", on_front.len() - SUMMARY_ROWS);
-    }
-    let _ = writeln!(s, "wrote {}", out_path.display());
-    if let Some(p) = plot {
-        let _ = writeln!(s, "wrote {}", p.display());
-    }
-    print!("{s}");
-    Ok(())
 }

@@ -152,10 +152,11 @@ impl std::str::FromStr for ControllerKind {
             .find(|k| k.name() == s)
             .ok_or_else(|| {
                 let known: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
-                HevxError::Invalid(format!(
-                    "unknown controller `{s}` (known: {})",
-                    known.join(", ")
-                ))
+                HevxError::Unknown {
+                    what: "controller",
+                    name: s.into(),
+                    known: known.join(", "),
+                }
             })
     }
 }

@@ -131,10 +131,10 @@ impl Format {
         {
             Some(e) if e == "parquet" => Ok(Format::Parquet),
             Some(e) if e == "csv" => Ok(Format::Csv),
-            _ => Err(HevxError::Invalid(format!(
-                "{}: unknown output format (use a .parquet or .csv file name)",
-                path.display()
-            ))),
+            _ => Err(crate::error::file_error(
+                path,
+                "unknown output format (use a .parquet or .csv file name)",
+            )),
         }
     }
 }
@@ -153,7 +153,7 @@ pub fn write_table_with_metadata(
     let format = Format::from_path(path)?;
     let mut df = table
         .to_dataframe()
-        .map_err(|e| HevxError::Invalid(format!("{}: {e}", path.display())))?;
+        .map_err(|e| crate::error::file_error(path, format!("{e}")))?;
     atomic_write(path, |file| match format {
         Format::Csv => write_csv(&mut df, file),
         Format::Parquet => {

@@ -37,10 +37,7 @@ pub fn read_parquet<R: polars::io::mmap::MmapBytesReader>(
     path: &Path,
 ) -> Result<(DataFrame, BTreeMap<String, String>)> {
     let bad = |e: PolarsError| {
-        HevxError::Invalid(format!(
-            "{}: not a readable Parquet file: {e}",
-            path.display()
-        ))
+        crate::error::file_error(path, format!("not a readable Parquet file: {e}"))
     };
     let mut reader = ParquetReader::new(source);
     let meta: BTreeMap<String, String> = reader
@@ -66,11 +63,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
     for d in dirs {
         let list = manifests_in(d)?;
         if list.is_empty() {
-            return Err(HevxError::Invalid(format!(
-                "{}: no shard manifest (manifest-shard-*.json): not the output folder of \
+            return Err(crate::error::file_error(
+                d,
+                "no shard manifest (manifest-shard-*.json): not the output folder of \
                  `hevx sweep`",
-                d.display()
-            )));
+            ));
         }
         for (_, path) in list {
             let canon = std::fs::canonicalize(&path).unwrap_or(path.clone());
@@ -221,20 +218,22 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
     if !missing.is_empty() {
         let list = summarise(&missing);
         if !allow_partial {
-            return Err(HevxError::Invalid(format!(
-                "{}: not written: the parts hold {merged} of the sweep's {total} designs; \
+            return Err(crate::error::file_error(
+                out,
+                format!(
+                    "not written: the parts hold {merged} of the sweep's {total} designs; \
                  missing: {list}; resume the sweep (`hevx sweep … --resume`) or pass \
-                 --allow-partial to merge what is there",
-                out.display()
-            )));
+                 --allow-partial to merge what is there"
+                ),
+            ));
         }
         eprintln!("warning: partial merge, {merged} of {total} designs; missing: {list}");
     }
     if merged == 0 {
-        return Err(HevxError::Invalid(format!(
-            "{}: not written: no complete part to merge",
-            out.display()
-        )));
+        return Err(crate::error::file_error(
+            out,
+            "not written: no complete part to merge",
+        ));
     }
     let n_unique = all
         .column("design_id")

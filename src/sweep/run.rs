@@ -111,10 +111,10 @@ impl Manifest {
 pub fn read_manifest(path: &Path) -> Result<Manifest> {
     let text = std::fs::read_to_string(path).map_err(|e| HevxError::io(path, e))?;
     serde_json::from_str(&text).map_err(|e| {
-        HevxError::Invalid(format!(
-            "{}: not a hevx shard manifest ({MANIFEST_FORMAT}): {e}",
-            path.display()
-        ))
+        crate::error::file_error(
+            path,
+            format!("not a hevx shard manifest ({MANIFEST_FORMAT}): {e}"),
+        )
     })
 }
 
@@ -142,11 +142,11 @@ fn write_manifest(path: &Path, m: &Manifest, create_new: bool) -> Result<()> {
 /// of an earlier layout (`manifest.json`) is refused.
 pub fn manifests_in(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
     if dir.join("manifest.json").exists() {
-        return Err(HevxError::Invalid(format!(
-            "{}: written by an older hevx (manifest.json, unsharded part names); \
+        return Err(crate::error::file_error(
+            dir,
+            "written by an older hevx (manifest.json, unsharded part names); \
              run the sweep again into another --out",
-            dir.display()
-        )));
+        ));
     }
     let mut v: Vec<(String, PathBuf)> = std::fs::read_dir(dir)
         .map_err(|e| HevxError::io(dir, e))?
@@ -194,13 +194,15 @@ fn lock_shard(out: &Path, shard: Shard) -> Result<ShardLock> {
         .map_err(|e| HevxError::io(&path, e))?;
     match file.try_lock() {
         Ok(()) => Ok(ShardLock { _file: file }),
-        Err(std::fs::TryLockError::WouldBlock) => Err(HevxError::Invalid(format!(
-            "{}: another hevx process is writing shard {} here (it holds {}); refusing to \
+        Err(std::fs::TryLockError::WouldBlock) => Err(crate::error::file_error(
+            out,
+            format!(
+                "another hevx process is writing shard {} here (it holds {}); refusing to \
              write the same shard twice",
-            out.display(),
-            shard.label(),
-            shard.lock_name()
-        ))),
+                shard.label(),
+                shard.lock_name()
+            ),
+        )),
         Err(std::fs::TryLockError::Error(e)) => Err(HevxError::io(&path, e)),
     }
 }
@@ -267,48 +269,56 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
         }
         let other = read_manifest(&path)?;
         if other.fingerprint != fingerprint {
-            return Err(HevxError::Invalid(format!(
-                "{}: holds shard {} of another sweep, or of this sweep from other inputs ({} \
+            return Err(crate::error::file_error(
+                &o.out,
+                format!(
+                    "holds shard {} of another sweep, or of this sweep from other inputs ({} \
                  changed); use another --out",
-                o.out.display(),
-                other.shard().label(),
-                fp.changes_from(&other.fingerprint_inputs).join(", ")
-            )));
+                    other.shard().label(),
+                    fp.changes_from(&other.fingerprint_inputs).join(", ")
+                ),
+            ));
         }
         if other.shard_count != shard.count {
-            return Err(HevxError::Invalid(format!(
-                "{}: holds {name}, this sweep split {} ways; this run is shard {} of {}: give \
+            return Err(crate::error::file_error(
+                &o.out,
+                format!(
+                    "holds {name}, this sweep split {} ways; this run is shard {} of {}: give \
                  every shard of one folder the same count, or use another --out",
-                o.out.display(),
-                other.shard_count,
-                shard.label(),
-                shard.count
-            )));
+                    other.shard_count,
+                    shard.label(),
+                    shard.count
+                ),
+            ));
         }
     }
     let mut manifest = if mpath.exists() {
         let old = read_manifest(&mpath)?;
         if old.fingerprint != fingerprint {
             let changed = fp.changes_from(&old.fingerprint_inputs);
-            return Err(HevxError::Invalid(format!(
-                "{}: shard {} was computed from other inputs: {} changed since; its rows would \
+            return Err(crate::error::file_error(
+                &o.out,
+                format!(
+                    "shard {} was computed from other inputs: {} changed since; its rows would \
                  mix with new ones — use another --out (or delete the folder to start over)",
-                o.out.display(),
-                shard.label(),
-                if changed.is_empty() {
-                    "the fingerprint".to_string()
-                } else {
-                    changed.join(", ")
-                }
-            )));
+                    shard.label(),
+                    if changed.is_empty() {
+                        "the fingerprint".to_string()
+                    } else {
+                        changed.join(", ")
+                    }
+                ),
+            ));
         }
         if !o.resume {
-            return Err(HevxError::Invalid(format!(
-                "{}: already holds shard {} of this sweep; pass --resume to carry on, or use \
+            return Err(crate::error::file_error(
+                &o.out,
+                format!(
+                    "already holds shard {} of this sweep; pass --resume to carry on, or use \
                  another --out",
-                o.out.display(),
-                shard.label()
-            )));
+                    shard.label()
+                ),
+            ));
         }
         old
     } else {

@@ -25,14 +25,16 @@ impl Shard {
             return Shard::from_env(&|k| std::env::var(k).ok(), count);
         }
         if count.is_some() {
-            return Err(HevxError::Invalid(format!(
-                "--shard-count: only with --shard auto (--shard {s} names its count)"
-            )));
+            return Err(crate::error::usage(
+                "--shard-count",
+                format!("only with --shard auto (--shard {s} names its count)"),
+            ));
         }
         let bad = || {
-            HevxError::Invalid(format!(
-                "--shard {s}: write K/N with 1 ≤ K ≤ N (e.g. 2/8), or auto"
-            ))
+            crate::error::usage(
+                &format!("--shard {s}"),
+                "write K/N with 1 ≤ K ≤ N (e.g. 2/8), or auto",
+            )
         };
         let (k, n) = s.split_once('/').ok_or_else(bad)?;
         let (k, n): (usize, usize) = (
@@ -60,34 +62,41 @@ impl Shard {
             match var(key) {
                 None => Ok(None),
                 Some(v) => v.trim().parse::<usize>().map(Some).map_err(|_| {
-                    HevxError::Invalid(format!(
-                        "--shard auto: {key}={v:?} is not a non-negative integer"
-                    ))
+                    crate::error::usage(
+                        "--shard auto",
+                        format!("{key}={v:?} is not a non-negative integer"),
+                    )
                 }),
             }
         };
         let shard = if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
             let n = num("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| {
-                HevxError::Invalid(
-                    "--shard auto: SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not"
-                        .into(),
+                crate::error::usage(
+                    "--shard auto",
+                    "SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not",
                 )
             })?;
             if let Some(step) = num("SLURM_ARRAY_TASK_STEP")? {
                 if step != 1 {
-                    return Err(HevxError::Invalid(format!(
-                        "--shard auto: the Slurm array steps by {step} \
+                    return Err(crate::error::usage(
+                        "--shard auto",
+                        format!(
+                            "the Slurm array steps by {step} \
                          (SLURM_ARRAY_TASK_STEP); use an array with step 1, e.g. --array=0-{}",
-                        n.saturating_sub(1)
-                    )));
+                            n.saturating_sub(1)
+                        ),
+                    ));
                 }
             }
             let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
             if id < min || id - min >= n {
-                return Err(HevxError::Invalid(format!(
-                    "--shard auto: SLURM_ARRAY_TASK_ID={id} is outside the array's {n} tasks \
+                return Err(crate::error::usage(
+                    "--shard auto",
+                    format!(
+                        "SLURM_ARRAY_TASK_ID={id} is outside the array's {n} tasks \
                      from SLURM_ARRAY_TASK_MIN={min}"
-                )));
+                    ),
+                ));
             }
             if let Some(c) = count {
                 if c != n {
@@ -102,23 +111,24 @@ impl Shard {
             }
         } else if let Some(index) = num("JOB_COMPLETION_INDEX")? {
             let n = count.ok_or_else(|| {
-                HevxError::Invalid(
-                    "--shard auto: JOB_COMPLETION_INDEX is set; give the Job's completions \
-                     as --shard-count N"
-                        .into(),
+                crate::error::usage(
+                    "--shard auto",
+                    "JOB_COMPLETION_INDEX is set; give the Job's completions \
+                     as --shard-count N",
                 )
             })?;
             if n == 0 || index >= n {
-                return Err(HevxError::Invalid(format!(
-                    "--shard auto: JOB_COMPLETION_INDEX={index} is not below --shard-count {n}"
-                )));
+                return Err(crate::error::usage(
+                    "--shard auto",
+                    format!("JOB_COMPLETION_INDEX={index} is not below --shard-count {n}"),
+                ));
             }
             Shard { index, count: n }
         } else {
-            return Err(HevxError::Invalid(
-                "--shard auto: neither SLURM_ARRAY_TASK_ID (a Slurm job array) nor \
-                 JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) is set; give --shard K/N"
-                    .into(),
+            return Err(crate::error::usage(
+                "--shard auto",
+                "neither SLURM_ARRAY_TASK_ID (a Slurm job array) nor \
+                 JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) is set; give --shard K/N",
             ));
         };
         Ok(shard)
