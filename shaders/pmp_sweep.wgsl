@@ -272,7 +272,7 @@ fn pmp_step_loops(n: u32, ties: bool, lanes: u32) -> u32 {
 }
 
 // Invocations a workgroup: set at pipeline creation to the adapter's widest subgroup
-// (`march_workgroup` in src/eval/gpu.rs), so a workgroup is one subgroup.
+// (`march_workgroup` in src/eval/gpu/mod.rs), so a workgroup is one subgroup.
 override MARCH_WORKGROUP: u32 = 8u;
 
 // One subgroup per probe: its lanes search a step's entries side by side (lane l takes

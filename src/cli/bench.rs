@@ -4,6 +4,7 @@ use crate::error::Result;
 
 use super::random_workload;
 use crate::control::ControllerKind;
+use crate::eval::gpu::{GpuSweep, SweepStats};
 use crate::eval::Backend;
 
 #[allow(clippy::too_many_arguments)]
@@ -104,43 +105,49 @@ pub fn cmd_bench(
         println!("candidate_evaluations        {evals}");
         println!("candidate_evaluations_per_s  {:.3e}", evals as f64 / wall);
         if let Some(g) = &gpu {
-            println!(
-                "gpu_driver                   {}",
-                out["gpu_driver"].as_str().unwrap_or("")
-            );
-            println!(
-                "gpu_loops_end_early          {} ({})",
-                g.loops_end_early(),
-                if g.loops_end_early() {
-                    "llvmpipe up to Mesa 22.3: each march in segments of its loop budget"
-                } else {
-                    "a dispatch marches a whole cycle"
-                }
-            );
-            println!(
-                "gpu_march_workgroup          {} invocations (the adapter's subgroups: {}-{} lanes)",
-                g.march_workgroup(),
-                g.ctx.info.subgroup_min_size,
-                g.ctx.info.subgroup_max_size
-            );
-            println!("gpu_warmup_s                 {warmup_s:.2} ({warmup_designs} designs, untimed: shader compilation and the device pool's allocation)");
             let st = g.stats().since(&stats_before.unwrap_or_default());
-            println!(
-                "gpu_pool                     {} designs on the device at once",
-                st.pool
-            );
-            println!("gpu_table_s                  {:.2}", st.table_s);
-            println!("gpu_march_s                  {:.2}", st.march_s);
-            println!(
-                "gpu_rounds                   {} ({} probes marched, {} used by the shootings)",
-                st.rounds, st.probes_marched, st.probes_used
-            );
-            println!("gpu_march_dispatches         {}", st.march_dispatches);
-            println!(
-                "gpu_pool_allocations         {} (the pool's buffers made anew for a cycle)",
-                st.pool_allocations
-            );
+            print_gpu(g, &st, (warmup_s, warmup_designs));
         }
     }
     Ok(())
+}
+
+/// The GPU part of the bench's text: the driver, the loop limit, the march's workgroup, the
+/// untimed warm-up (seconds, designs) and where the time went.
+fn print_gpu(g: &GpuSweep, st: &SweepStats, (warmup_s, warmup_designs): (f64, usize)) {
+    println!(
+        "gpu_driver                   {}",
+        crate::gpu::device::driver_label(&g.ctx.info.driver, &g.ctx.info.driver_info)
+    );
+    println!(
+        "gpu_loops_end_early          {} ({})",
+        g.loops_end_early(),
+        if g.loops_end_early() {
+            "llvmpipe up to Mesa 22.3: each march in segments of its loop budget"
+        } else {
+            "a dispatch marches a whole cycle"
+        }
+    );
+    println!(
+        "gpu_march_workgroup          {} invocations (the adapter's subgroups: {}-{} lanes)",
+        g.march_workgroup(),
+        g.ctx.info.subgroup_min_size,
+        g.ctx.info.subgroup_max_size
+    );
+    println!("gpu_warmup_s                 {warmup_s:.2} ({warmup_designs} designs, untimed: shader compilation and the device pool's allocation)");
+    println!(
+        "gpu_pool                     {} designs on the device at once",
+        st.pool
+    );
+    println!("gpu_table_s                  {:.2}", st.table_s);
+    println!("gpu_march_s                  {:.2}", st.march_s);
+    println!(
+        "gpu_rounds                   {} ({} probes marched, {} used by the shootings)",
+        st.rounds, st.probes_marched, st.probes_used
+    );
+    println!("gpu_march_dispatches         {}", st.march_dispatches);
+    println!(
+        "gpu_pool_allocations         {} (the pool's buffers made anew for a cycle)",
+        st.pool_allocations
+    );
 }

@@ -169,80 +169,9 @@ impl Sweep {
         if file.chunk_designs == 0 {
             return Err(err(path, "chunk_designs", "value 0: must be at least 1"));
         }
-        let mut axes = Vec::new();
-        for (key, v) in &file.axes {
-            let spec = axis_spec(v)
-                .map_err(|m| err(path, &format!("axes.{key}"), format!("value {v}: {m}")))?;
-            let values = axis_values(&spec)
-                .map_err(|m| err(path, &format!("axes.{key}"), format!("value {v}: {m}")))?;
-            // The key must exist in a design and every value must make a valid design.
-            for x in [values[0], *values.last().unwrap()] {
-                apply(&base, &[(key.as_str(), x)], path)
-                    .map_err(|e| err(path, &format!("axes.{key}"), e.to_string()))?;
-            }
-            axes.push((key.clone(), values));
-        }
-        if axes.is_empty() {
-            return Err(err(path, "axes", "no axes: a sweep needs at least one"));
-        }
-        let samples = |name: &str| match file.samples {
-            Some(0) | None => Err(err(
-                path,
-                "samples",
-                format!("sampling \"{name}\" needs samples ≥ 1"),
-            )),
-            Some(n) => Ok(n),
-        };
-        let sampling = match file.sampling.as_str() {
-            "grid" => Sampling::Grid,
-            "random" => Sampling::Random {
-                samples: samples("random")?,
-                seed: file.seed,
-            },
-            "latin-hypercube" => Sampling::LatinHypercube {
-                samples: samples("latin-hypercube")?,
-                seed: file.seed,
-            },
-            other => {
-                return Err(err(
-                    path,
-                    "sampling",
-                    format!("value \"{other}\": use grid, random or latin-hypercube"),
-                ))
-            }
-        };
-        let designs = match sampling {
-            Sampling::Grid => axes
-                .iter()
-                .try_fold(1usize, |n, (_, v)| n.checked_mul(v.len()))
-                .filter(|&n| n <= MAX_DESIGNS),
-            Sampling::Random { samples, .. } | Sampling::LatinHypercube { samples, .. } => {
-                Some(samples).filter(|&n| n <= MAX_DESIGNS)
-            }
-        };
-        let Some(designs) = designs else {
-            let count = axes
-                .iter()
-                .map(|(_, v)| v.len().to_string())
-                .collect::<Vec<_>>()
-                .join(" × ");
-            let what = match sampling {
-                Sampling::Grid => format!("a grid of {count} designs"),
-                _ => format!("samples = {}", file.samples.unwrap_or(0)),
-            };
-            return Err(err(
-                path,
-                if sampling == Sampling::Grid {
-                    "axes"
-                } else {
-                    "samples"
-                },
-                format!(
-                    "{what} is more than the {MAX_DESIGNS} designs one sweep may hold; \
-                     split it into several sweep files"
-                ),
-            ));
-        };
+        let axes = Sweep::axes_of(&file.axes, &base, path)?;
+        let sampling = Sweep::sampling_of(&file, path)?;
+        let designs = Sweep::design_count(sampling, &axes, file.samples, path)?;
         let lhs = match sampling {
             Sampling::LatinHypercube { samples, seed } => (0..axes.len())
                 .map(|a| lhs_permutation(samples, seed.wrapping_add(a as u64)))
@@ -266,6 +195,104 @@ impl Sweep {
             return Err(err(path, "axes", "the sweep has zero designs"));
         }
         Ok(s)
+    }
+
+    /// The axes of a sweep file, in file order, each checked against `base`: the key must
+    /// exist in a design, and its first and last values must make valid designs.
+    fn axes_of(
+        file_axes: &toml::Table,
+        base: &Design,
+        path: &Path,
+    ) -> Result<Vec<(String, Vec<f64>)>> {
+        let mut axes = Vec::new();
+        for (key, v) in file_axes {
+            let spec = axis_spec(v)
+                .map_err(|m| err(path, &format!("axes.{key}"), format!("value {v}: {m}")))?;
+            let values = axis_values(&spec)
+                .map_err(|m| err(path, &format!("axes.{key}"), format!("value {v}: {m}")))?;
+            for x in [values[0], *values.last().unwrap()] {
+                apply(base, &[(key.as_str(), x)], path)
+                    .map_err(|e| err(path, &format!("axes.{key}"), e.to_string()))?;
+            }
+            axes.push((key.clone(), values));
+        }
+        if axes.is_empty() {
+            return Err(err(path, "axes", "no axes: a sweep needs at least one"));
+        }
+        Ok(axes)
+    }
+
+    /// The sampling a sweep file asks for, with its sample count where it needs one.
+    fn sampling_of(file: &SweepFile, path: &Path) -> Result<Sampling> {
+        let samples = |name: &str| match file.samples {
+            Some(0) | None => Err(err(
+                path,
+                "samples",
+                format!("sampling \"{name}\" needs samples ≥ 1"),
+            )),
+            Some(n) => Ok(n),
+        };
+        Ok(match file.sampling.as_str() {
+            "grid" => Sampling::Grid,
+            "random" => Sampling::Random {
+                samples: samples("random")?,
+                seed: file.seed,
+            },
+            "latin-hypercube" => Sampling::LatinHypercube {
+                samples: samples("latin-hypercube")?,
+                seed: file.seed,
+            },
+            other => {
+                return Err(err(
+                    path,
+                    "sampling",
+                    format!("value \"{other}\": use grid, random or latin-hypercube"),
+                ))
+            }
+        })
+    }
+
+    /// How many designs `sampling` makes of `axes`, refused above [`MAX_DESIGNS`] (or on
+    /// overflow), naming the key that sets the count.
+    fn design_count(
+        sampling: Sampling,
+        axes: &[(String, Vec<f64>)],
+        samples: Option<usize>,
+        path: &Path,
+    ) -> Result<usize> {
+        let designs = match sampling {
+            Sampling::Grid => axes
+                .iter()
+                .try_fold(1usize, |n, (_, v)| n.checked_mul(v.len()))
+                .filter(|&n| n <= MAX_DESIGNS),
+            Sampling::Random { samples, .. } | Sampling::LatinHypercube { samples, .. } => {
+                Some(samples).filter(|&n| n <= MAX_DESIGNS)
+            }
+        };
+        let Some(designs) = designs else {
+            let count = axes
+                .iter()
+                .map(|(_, v)| v.len().to_string())
+                .collect::<Vec<_>>()
+                .join(" × ");
+            let what = match sampling {
+                Sampling::Grid => format!("a grid of {count} designs"),
+                _ => format!("samples = {}", samples.unwrap_or(0)),
+            };
+            return Err(err(
+                path,
+                if sampling == Sampling::Grid {
+                    "axes"
+                } else {
+                    "samples"
+                },
+                format!(
+                    "{what} is more than the {MAX_DESIGNS} designs one sweep may hold; \
+                     split it into several sweep files"
+                ),
+            ));
+        };
+        Ok(designs)
     }
 
     /// Number of designs.
