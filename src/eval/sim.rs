@@ -9,7 +9,7 @@ use crate::control::{Choice, Controller, ControllerKind, ControllerReport};
 use crate::cycle::{Cycle, Step};
 use crate::model::battery::{battery_ocv, battery_resistance};
 use crate::model::torque_converter::TcState;
-use crate::model::vehicle::{vehicle_demand, vehicle_step, Outcome, Vehicle};
+use crate::model::vehicle::{vehicle_demand, vehicle_step, Demand, Outcome, Vehicle};
 use crate::units::{radps_to_rpm, J_PER_KWH, L_PER_GAL, MPS_PER_KMH, M_PER_MI};
 
 /// Fuel economy of `fuel_l` litres over `distance_m`, miles per US gallon (None without fuel).
@@ -129,6 +129,33 @@ pub struct EnergyTotals {
     pub unmet_j: f64,
 }
 
+impl EnergyTotals {
+    /// Adds one step of `dt` seconds at `soc` with demand `d` and outcome `o`.
+    fn add_step(&mut self, v: &Vehicle, soc: f64, d: &Demand, o: &Outcome, dt: f64) {
+        let b = &v.battery;
+        let p_trac = d.torque_wheel * d.omega_wheel;
+        self.fuel_j += o.fuel_rate * v.engine.lhv_j_per_kg * dt;
+        self.engine_work_j += o.torque_engine * o.omega_engine * dt;
+        self.isa_work_j += o.torque_isa * o.omega_crank * dt;
+        self.isa_electrical_j += o.power_isa_el * dt;
+        self.battery_terminal_j += o.power_battery * dt;
+        if o.current_battery.is_finite() {
+            self.battery_internal_j += battery_ocv(b, soc) * o.current_battery * dt;
+            self.battery_loss_j += battery_resistance(b, soc) * o.current_battery.powi(2) * dt;
+        }
+        self.tc_loss_j += o.power_loss_tc * dt;
+        self.cvt_loss_j += o.power_loss_cvt * dt;
+        self.final_drive_loss_j += o.power_loss_fd * dt;
+        self.friction_brake_j -= o.torque_brake * d.omega_wheel * dt;
+        self.unmet_j += o.torque_unmet * d.omega_wheel * dt;
+        if p_trac > 0.0 {
+            self.tractive_positive_j += p_trac * dt;
+        } else {
+            self.tractive_negative_j += p_trac * dt;
+        }
+    }
+}
+
 /// The summary of one run.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -225,26 +252,7 @@ pub fn simulate(
         t += dt;
         distance_m += s.v_mean_mps * dt;
 
-        let p_trac = d.torque_wheel * d.omega_wheel;
-        e.fuel_j += o.fuel_rate * vehicle.engine.lhv_j_per_kg * dt;
-        e.engine_work_j += o.torque_engine * o.omega_engine * dt;
-        e.isa_work_j += o.torque_isa * o.omega_crank * dt;
-        e.isa_electrical_j += o.power_isa_el * dt;
-        e.battery_terminal_j += o.power_battery * dt;
-        if o.current_battery.is_finite() {
-            e.battery_internal_j += battery_ocv(b, soc) * o.current_battery * dt;
-            e.battery_loss_j += battery_resistance(b, soc) * o.current_battery.powi(2) * dt;
-        }
-        e.tc_loss_j += o.power_loss_tc * dt;
-        e.cvt_loss_j += o.power_loss_cvt * dt;
-        e.final_drive_loss_j += o.power_loss_fd * dt;
-        e.friction_brake_j -= o.torque_brake * d.omega_wheel * dt;
-        e.unmet_j += o.torque_unmet * d.omega_wheel * dt;
-        if p_trac > 0.0 {
-            e.tractive_positive_j += p_trac * dt;
-        } else {
-            e.tractive_negative_j += p_trac * dt;
-        }
+        e.add_step(vehicle, soc, &d, &o, dt);
         if o.torque_unmet > UNMET_TOL_NM {
             unmet_s += dt;
         }
@@ -270,32 +278,7 @@ pub fn simulate(
             violation = left_model;
         }
         if keep_trace {
-            trace.push(TraceRow {
-                time_s: t,
-                speed_mps: s.v_mean_mps,
-                accel_mps2: s.accel_mps2,
-                grade: s.grade,
-                wheel_torque_nm: d.torque_wheel,
-                mode: choice.mode,
-                cvt_ratio: o.ratio,
-                tc_state: o.tc_state,
-                crank_speed_radps: o.omega_crank,
-                crank_torque_request_nm: o.torque_crank_request,
-                engine_on: o.engine_on,
-                engine_speed_radps: o.omega_engine,
-                engine_torque_nm: o.torque_engine,
-                fuel_rate_kg_s: o.fuel_rate,
-                isa_torque_nm: o.torque_isa,
-                isa_power_w: o.power_isa_el,
-                battery_power_w: o.power_battery,
-                battery_current_a: o.current_battery,
-                soc,
-                brake_torque_nm: o.torque_brake,
-                unmet_torque_nm: o.torque_unmet,
-                feasible: step_ok,
-                lambda_kg: choice.costate,
-                hamiltonian_kg_s: choice.hamiltonian,
-            });
+            trace.push(trace_row(t, s, &d, &choice, &o, soc, step_ok));
         }
     }
     let physical = violation.is_none();
@@ -353,4 +336,43 @@ pub fn simulate(
         energy: e,
     };
     SimResult { summary, trace }
+}
+
+/// The trace row of step `s` ending at `t`, with the demand `d`, the controller's `choice`, the
+/// step's outcome `o`, the SOC after it and whether it broke a hard limit.
+fn trace_row(
+    t: f64,
+    s: &Step,
+    d: &Demand,
+    choice: &Choice,
+    o: &Outcome,
+    soc: f64,
+    step_ok: bool,
+) -> TraceRow {
+    TraceRow {
+        time_s: t,
+        speed_mps: s.v_mean_mps,
+        accel_mps2: s.accel_mps2,
+        grade: s.grade,
+        wheel_torque_nm: d.torque_wheel,
+        mode: choice.mode,
+        cvt_ratio: o.ratio,
+        tc_state: o.tc_state,
+        crank_speed_radps: o.omega_crank,
+        crank_torque_request_nm: o.torque_crank_request,
+        engine_on: o.engine_on,
+        engine_speed_radps: o.omega_engine,
+        engine_torque_nm: o.torque_engine,
+        fuel_rate_kg_s: o.fuel_rate,
+        isa_torque_nm: o.torque_isa,
+        isa_power_w: o.power_isa_el,
+        battery_power_w: o.power_battery,
+        battery_current_a: o.current_battery,
+        soc,
+        brake_torque_nm: o.torque_brake,
+        unmet_torque_nm: o.torque_unmet,
+        feasible: step_ok,
+        lambda_kg: choice.costate,
+        hamiltonian_kg_s: choice.hamiltonian,
+    }
 }
