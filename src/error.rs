@@ -72,18 +72,10 @@ pub type Result<T, E = HevxError> = std::result::Result<T, E>;
 
 /// Says what was being done when an error occurred: [`HevxError::Context`] around it.
 pub trait Context<T> {
-    fn context(self, context: impl Into<String>) -> Result<T>;
     fn with_context<S: Into<String>>(self, f: impl FnOnce() -> S) -> Result<T>;
 }
 
 impl<T, E: Into<HevxError>> Context<T> for std::result::Result<T, E> {
-    fn context(self, context: impl Into<String>) -> Result<T> {
-        self.map_err(|e| HevxError::Context {
-            context: context.into(),
-            source: Box::new(e.into()),
-        })
-    }
-
     fn with_context<S: Into<String>>(self, f: impl FnOnce() -> S) -> Result<T> {
         self.map_err(|e| HevxError::Context {
             context: f().into(),

@@ -130,12 +130,6 @@ impl ControllerKind {
             ControllerKind::PmpWindow => "pmp-window",
         }
     }
-
-    /// Whether the controller plans over the whole cycle toward a charge-sustaining end
-    /// (and so reports a co-state, convergence and a reason when it cannot).
-    pub fn optimal(self) -> bool {
-        !matches!(self, ControllerKind::EngineOnly | ControllerKind::Rules)
-    }
 }
 
 impl std::fmt::Display for ControllerKind {

@@ -16,9 +16,10 @@ use serde::{Deserialize, Serialize};
 use crate::control::{self, ControllerKind};
 use crate::design::Design;
 use crate::error::{HevxError, Result};
+use crate::eval::sim::{l_per_100km, mpg};
 use crate::io::trace::{ColumnData, Table};
 use crate::model::road::road_resistance_force;
-use crate::units::{mph_to_mps, mps_to_mph, L_PER_GAL, M_PER_MI};
+use crate::units::{mph_to_mps, mps_to_mph};
 
 use super::engine::{air_request_for_torque, cylinder_air_flow};
 use super::manoeuvre::{CommandCursor, Kind, Scenario};
@@ -589,8 +590,6 @@ fn summarise(
     let distance = x[ix::POS];
     let fuel_kg = x[ix::FUEL];
     let fuel_l = fuel_kg / e.fuel_density_kg_per_l;
-    let miles = distance / M_PER_MI;
-    let mpg = |l: f64| (l > 0.0).then(|| miles / (l / L_PER_GAL));
     let delta_e = x[ix::E_BATT];
     let stored = x[ix::E_CHEM];
     let corrected = crate::control::verdict::soc_corrected_fuel_kg(fuel_kg, stored, e.lhv_j_per_kg);
@@ -688,18 +687,14 @@ fn summarise(
         distance_m: distance,
         fuel_kg,
         fuel_l,
-        mpg: mpg(fuel_l),
-        l_per_100km: if distance > 0.0 {
-            fuel_l / (distance / 1e5)
-        } else {
-            0.0
-        },
+        mpg: mpg(fuel_l, distance),
+        l_per_100km: l_per_100km(fuel_l, distance),
         soc_initial: v.qs.battery.soc_initial,
         soc_final: x[ix::SOC],
         battery_delta_e_j: delta_e,
         battery_internal_j: stored,
         fuel_soc_corrected_kg: corrected,
-        mpg_soc_corrected: mpg(corrected / e.fuel_density_kg_per_l),
+        mpg_soc_corrected: mpg(corrected / e.fuel_density_kg_per_l, distance),
         engine_starts: starts,
         speed_error_rms_mps: if n_se > 0 {
             (se2 / n_se as f64).sqrt()
