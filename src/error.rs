@@ -63,7 +63,39 @@ pub enum HevxError {
     /// The GPU sweep and the CPU reference disagree beyond what parity allows.
     #[error("the GPU and the CPU reference disagree: {0}")]
     Parity(String),
-    /// Anything else the simulation itself rejects, said in words.
+    /// A model or control parameter given a value it cannot take: "`key` = value: why".
+    #[error("`{key}` = {value}: {message}")]
+    Parameter {
+        /// The parameter's key as the user wrote it (`rules.soc_low`, `air_rate_max_kg_s2`).
+        key: String,
+        /// The value as given (or as shown by [`crate::check::show`]).
+        value: String,
+        message: String,
+    },
+    /// A Pareto objective, filter or column expression that cannot be used: "what: why".
+    #[error("{what}: {message}")]
+    Expression { what: String, message: String },
+    /// A backend that cannot evaluate what was asked (a controller it lacks, a cycle too long
+    /// for the adapter's limits, a probe that made no progress): "backend: why".
+    #[error("{backend}: {message}")]
+    Backend {
+        /// `GPU` or `CPU`.
+        backend: &'static str,
+        message: String,
+    },
+    /// Result folders that cannot be merged into one table, said with the folders at fault.
+    #[error("{0}; refusing to merge")]
+    Merge(String),
+    /// A plot that could not be drawn.
+    #[error("drawing the plot: {0}")]
+    Plot(String),
+    /// A table operation that Polars refused.
+    #[error("Polars: {0}")]
+    Polars(#[from] polars::error::PolarsError),
+    /// A value that cannot be written as TOML.
+    #[error("TOML: {0}")]
+    Toml(#[from] toml::ser::Error),
+    /// Being replaced by the typed variants above.
     #[error("{0}")]
     Invalid(String),
 }
