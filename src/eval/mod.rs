@@ -54,9 +54,10 @@ impl Evaluator {
             Backend::Cpu => None,
             Backend::Gpu => {
                 if controller != GPU_CONTROLLER {
-                    return Err(HevxError::Invalid(format!(
-                        "the GPU backend evaluates the {GPU_CONTROLLER} controller only, not `{controller}` (use --backend cpu)"
-                    )));
+                    return Err(crate::error::usage(
+                        "--backend gpu",
+                        format!("the GPU backend evaluates the {GPU_CONTROLLER} controller only, not `{controller}` (use --backend cpu)"),
+                    ));
                 }
                 Some(GpuSweep::open(choice)?)
             }

@@ -101,10 +101,12 @@ impl GpuSweep {
 
     fn with_march(ctx: GpuContext, source: &str, workgroup: u32) -> Result<GpuSweep> {
         if !ctx.device.features().contains(wgpu::Features::SUBGROUP) {
-            return Err(HevxError::Invalid(format!(
-                "GPU: adapter {} has no subgroup operations (wgpu feature `subgroups`), which the PMP march needs; use --backend cpu",
+            return Err(HevxError::Backend {
+                backend: "GPU",
+                message: format!(
+                "adapter {} has no subgroup operations (wgpu feature `subgroups`), which the PMP march needs; use --backend cpu",
                 ctx.label()
-            )));
+            )});
         }
         // Bindings and the table kernel's workgroup size come from the WGSL itself.
         let (table_kernel, table_iface) = ComputeKernel::reflected(
@@ -310,10 +312,10 @@ impl GpuSweep {
         let steps = c.steps();
         let n_steps = steps.len();
         if n_steps == 0 {
-            return Err(HevxError::Invalid(format!(
-                "cycle `{}` has no steps to evaluate",
-                c.name
-            )));
+            return Err(HevxError::Backend {
+                backend: "GPU",
+                message: format!("cycle `{}` has no steps to evaluate", c.name),
+            });
         }
         let (gsteps, table_steps) = StepGpu::table_order(&steps);
         let n_slots = candidate_slots(opt.ratios, opt.torques);
@@ -321,14 +323,14 @@ impl GpuSweep {
         if max_items_per_binding(ctx, n_steps as u64 * 16) == 0
             || self.designs_per_texel_table(n_steps, n_slots) == 0
         {
-            return Err(HevxError::Invalid(format!(
+            return Err(HevxError::Backend { backend: "GPU", message: format!(
                 "cycle `{}`: one design's candidate table ({} steps, {:.0} MiB) exceeds the adapter's largest texture ({} rows of {TEXEL_ROW} texels) or its step info the storage-binding limit ({} MiB); use --backend cpu or a shorter cycle",
                 c.name,
                 n_steps,
                 per_design as f64 / 1048576.0,
                 ctx.limits.max_texture_dimension_2d,
                 ctx.limits.max_storage_buffer_binding_size.min(ctx.limits.max_buffer_size) / 1048576
-            )));
+            )});
         }
         let pool = self.batch_size(n_steps, n_slots).min(n_designs);
         // The table kernel writes the texel tables the march reads: the designs' regions, then
@@ -336,11 +338,12 @@ impl GpuSweep {
         let design_entries = n_steps as u64 * u64::from(step_entries(n_slots));
         let design_hull_entries = n_steps as u64 * u64::from(HULL_SLOT);
         let hull_base = pool as u64 * design_entries;
-        let hull_base_u32 = u32::try_from(hull_base).map_err(|_| {
-            HevxError::Invalid(format!(
+        let hull_base_u32 = u32::try_from(hull_base).map_err(|_| HevxError::Backend {
+            backend: "GPU",
+            message: format!(
                 "cycle `{}`: a pool of {pool} candidate tables exceeds 2^32 entries",
                 c.name
-            ))
+            ),
         })?;
         let design_march_texels = (n_steps * MARCH_INFO_WORDS / 4) as u64;
         let needs = PoolNeeds {
@@ -521,8 +524,9 @@ impl GpuSweep {
             step_info,
             n_slots as usize,
         );
-        let hull_base = u32::try_from(table.len()).map_err(|_| {
-            HevxError::Invalid(format!("a table of {} entries is too large", table.len()))
+        let hull_base = u32::try_from(table.len()).map_err(|_| HevxError::Backend {
+            backend: "GPU",
+            message: format!("a table of {} entries is too large", table.len()),
         })?;
         let mut with_hulls = table.to_vec();
         with_hulls.extend(crate::kernels::candidate_table_twin::candidate_hull_area(
@@ -601,9 +605,9 @@ impl GpuSweep {
         let n_steps = front.len();
         let (min_lanes, _) = self.lanes();
         if pmp_step_loops(n_slots, true, min_lanes) > self.loop_budget() {
-            return Err(HevxError::Invalid(format!(
+            return Err(HevxError::Backend { backend: "GPU", message: format!(
                 "{n_slots} candidate slots a step exceed what one GPU probe may loop over in a dispatch (ratios × torques too large)"
-            )));
+            )});
         }
         // A workgroup marches as many probes as it has subgroups (the kernel reads that from
         // `num_subgroups`), but how many that is, the shader compiler decides shader by shader
@@ -648,11 +652,13 @@ impl GpuSweep {
             match behind {
                 None => return Ok((states, dispatched)),
                 Some(k) if behind_at.is_some_and(|b| k <= b) => {
-                    return Err(HevxError::Invalid(format!(
-                        "GPU: a probe of pmp_sweep made no progress past step {k} (adapter {}, workgroups of {} invocations)",
+                    return Err(HevxError::Backend {
+                        backend: "GPU",
+                        message: format!(
+                        "a probe of pmp_sweep made no progress past step {k} (adapter {}, workgroups of {} invocations)",
                         ctx.label(),
                         self.march_workgroup
-                    )))
+                    )})
                 }
                 Some(k) => behind_at = Some(k),
             }
