@@ -7,6 +7,7 @@
 
 pub mod candidates;
 pub mod dp;
+pub mod ecms_causal;
 pub mod engine_only;
 pub mod pmp;
 pub mod rules;

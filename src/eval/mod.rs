@@ -13,7 +13,7 @@ use std::sync::Once;
 use crate::control::{ControllerKind, OptimalParams};
 use crate::cycle::Cycle;
 use crate::design::Design;
-use crate::error::{HevxError, Result};
+use crate::error::Result;
 use crate::gpu::device::AdapterChoice;
 use cpu::{evaluate_designs, EvalRecord};
 use gpu::GpuSweep;

@@ -2,6 +2,7 @@
 //! input fingerprint ([`fingerprint`]), resumable runs writing one Parquet part per chunk
 //! ([`run`]), the results table ([`table`]) and merging the parts ([`merge`]).
 
+pub mod driveability;
 pub mod file;
 pub mod fingerprint;
 pub mod merge;
