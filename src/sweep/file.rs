@@ -485,7 +485,7 @@ pub fn axis_values(spec: &AxisSpec) -> std::result::Result<Vec<f64>, String> {
 
 /// The base design with dotted keys set to values, validated.
 pub fn apply(base: &Design, kv: &[(&str, f64)], file: &Path) -> Result<Design> {
-    let mut value = toml::Value::try_from(base).map_err(|e| HevxError::Invalid(e.to_string()))?;
+    let mut value = toml::Value::try_from(base)?;
     for (key, x) in kv {
         let parts: Vec<&str> = key.split('.').collect();
         let (last, path) = parts.split_last().expect("split yields one part");
@@ -526,7 +526,7 @@ pub fn apply(base: &Design, kv: &[(&str, f64)], file: &Path) -> Result<Design> {
         };
         t.insert(last.to_string(), new);
     }
-    let text = toml::to_string(&value).map_err(|e| HevxError::Invalid(e.to_string()))?;
+    let text = toml::to_string(&value)?;
     Design::from_toml_str(&text, file)
 }
 

@@ -4,7 +4,7 @@
 
 use std::ops::Range;
 
-use crate::error::{HevxError, Result};
+use crate::error::Result;
 
 /// One shard of a sweep: it takes the designs whose id mod `count` is `index`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -100,9 +100,10 @@ impl Shard {
             }
             if let Some(c) = count {
                 if c != n {
-                    return Err(HevxError::Invalid(format!(
-                        "--shard-count {c} disagrees with SLURM_ARRAY_TASK_COUNT={n}"
-                    )));
+                    return Err(crate::error::usage(
+                        "--shard-count",
+                        format!("{c} disagrees with SLURM_ARRAY_TASK_COUNT={n}"),
+                    ));
                 }
             }
             Shard {
