@@ -57,8 +57,56 @@ pub fn read_parquet<R: polars::io::mmap::MmapBytesReader>(
 /// given twice, parts that are not the ones their shard recorded, and — unless
 /// `allow_partial` — a set that does not cover every design of the sweep.
 pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeReport> {
-    // Every shard manifest of every folder, with the folder it is in.
-    let mut found: Vec<(PathBuf, PathBuf, Manifest)> = Vec::new();
+    let found = manifests_of(dirs)?;
+    let first = &found[0];
+    check_one_sweep(&found)?;
+    let by_shard = by_shard(&found)?;
+    let collected = collect_parts(&by_shard, &first.manifest)?;
+    check_unrecorded_parts(&by_shard, &collected.listed, allow_partial)?;
+    let mut all = stack(collected.frames)?;
+    let merged = all.height();
+    let total = first.manifest.designs_total;
+    check_complete(&collected.missing, merged, total, out, allow_partial)?;
+    check_no_duplicates(&all, merged)?;
+    let meta = merged_metadata(
+        &first.manifest,
+        &collected.backends,
+        &collected.adapters,
+        collected.sweep_text,
+        merged,
+        &collected.missing,
+    );
+    crate::io::trace::atomic_write(out, |f| {
+        let kv = Some(KeyValueMetadata::from_static(meta.clone()));
+        ParquetWriter::new(f)
+            .with_key_value_metadata(kv)
+            .finish(&mut all)
+            .map(|_| ())
+            .map_err(std::io::Error::other)
+    })?;
+    Ok(MergeReport {
+        designs_merged: merged,
+        designs_total: total,
+        shards: by_shard.len(),
+        parts: collected.listed.len(),
+        missing: collected.missing,
+        fingerprint: first.manifest.fingerprint.clone(),
+        out: out.to_path_buf(),
+    })
+}
+
+/// A shard manifest given to a merge: the folder it is in, its path, and what it holds.
+#[derive(Debug, Clone)]
+struct Found {
+    dir: PathBuf,
+    path: PathBuf,
+    manifest: Manifest,
+}
+
+/// Every shard manifest of every folder, with the folder it is in; a folder without one, and a
+/// manifest reached twice (the same folder given twice), are refused.
+fn manifests_of(dirs: &[PathBuf]) -> Result<Vec<Found>> {
+    let mut found = Vec::new();
     let mut seen_paths = BTreeSet::new();
     for d in dirs {
         let list = manifests_in(d)?;
@@ -73,31 +121,48 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
             let canon = std::fs::canonicalize(&path).unwrap_or(path.clone());
             let m = read_manifest(&path)?;
             if !seen_paths.insert(canon) {
-                return Err(HevxError::Invalid(format!(
+                return Err(HevxError::Merge(format!(
                     "shard {} ({}) is given more than once (the same folder twice?)",
                     m.shard().label(),
                     path.display()
                 )));
             }
-            found.push((d.clone(), path, m));
+            found.push(Found {
+                dir: d.clone(),
+                path,
+                manifest: m,
+            });
         }
     }
-    let (_, first_path, first) = &found[0];
-    for (_, path, m) in &found[1..] {
+    Ok(found)
+}
+
+/// Checks that every manifest is of the first one's sweep, from the same inputs (the same
+/// fingerprint) and split as many ways.
+fn check_one_sweep(found: &[Found]) -> Result<()> {
+    let Found {
+        path: first_path,
+        manifest: first,
+        ..
+    } = &found[0];
+    for Found {
+        path, manifest: m, ..
+    } in &found[1..]
+    {
         if m.fingerprint != first.fingerprint {
             let changed = m.fingerprint_inputs.changes_from(&first.fingerprint_inputs);
-            return Err(HevxError::Invalid(format!(
+            return Err(HevxError::Merge(format!(
                 "{} holds parts of another sweep, or of the same sweep from other inputs, than \
-                 {} ({} differ); refusing to merge",
+                 {} ({} differ)",
                 path.display(),
                 first_path.display(),
                 changed.join(", ")
             )));
         }
         if m.shard_count != first.shard_count {
-            return Err(HevxError::Invalid(format!(
-                "{} is shard {} of a sweep split {} ways, {} of one split {} ways; refusing to \
-                 merge shards of two splits",
+            return Err(HevxError::Merge(format!(
+                "{} is shard {} of a sweep split {} ways, {} of one split {} ways (shards of \
+                 two splits)",
                 path.display(),
                 m.shard().label(),
                 m.shard_count,
@@ -106,36 +171,59 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
             )));
         }
     }
-    let mut by_shard: BTreeMap<usize, (PathBuf, PathBuf, Manifest)> = BTreeMap::new();
-    for (d, path, m) in found.iter().cloned() {
-        let k = m.shard_number;
-        if let Some((_, other, _)) = by_shard.get(&k) {
-            return Err(HevxError::Invalid(format!(
+    Ok(())
+}
+
+/// The manifests by 1-based shard number; a shard found in two manifests is refused.
+fn by_shard(found: &[Found]) -> Result<BTreeMap<usize, Found>> {
+    let mut by_shard: BTreeMap<usize, Found> = BTreeMap::new();
+    for f in found.iter().cloned() {
+        let k = f.manifest.shard_number;
+        if let Some(other) = by_shard.get(&k) {
+            return Err(HevxError::Merge(format!(
                 "shard {} appears more than once: {} and {}",
-                m.shard().label(),
-                other.display(),
-                path.display()
+                f.manifest.shard().label(),
+                other.path.display(),
+                f.path.display()
             )));
         }
-        by_shard.insert(k, (d, path, m));
+        by_shard.insert(k, f);
     }
+    Ok(by_shard)
+}
 
+/// The complete parts of a set of shards, and what is missing from it.
+#[derive(Default)]
+struct Collected {
+    frames: Vec<DataFrame>,
+    /// What is missing, one entry per shard or chunk.
+    missing: Vec<String>,
+    /// Every part file a manifest records (canonical paths), complete or not.
+    listed: BTreeSet<PathBuf>,
+    backends: BTreeSet<String>,
+    adapters: BTreeSet<String>,
+    /// The sweep file's text, as the first part read carries it.
+    sweep_text: Option<String>,
+}
+
+/// Reads every part every shard of the sweep recorded: a part that is damaged, replaced or
+/// short (an earlier `--limit`), a chunk not computed and a shard not run go to `missing`; a
+/// part of other inputs than `first`'s (another fingerprint) is refused.
+fn collect_parts(by_shard: &BTreeMap<usize, Found>, first: &Manifest) -> Result<Collected> {
     let count = first.shard_count;
     let total = first.designs_total;
     let cd = first.chunk_designs.max(1);
-    let mut missing = Vec::new();
-    let mut frames = Vec::new();
-    let mut listed: BTreeSet<PathBuf> = BTreeSet::new();
-    let mut backends = BTreeSet::new();
-    let mut adapters = BTreeSet::new();
-    let mut sweep_text = None;
+    let mut c = Collected::default();
     for number in 1..=count {
         let shard = Shard {
             index: number - 1,
             count,
         };
-        let Some((dir, _, m)) = by_shard.get(&number) else {
-            missing.push(format!(
+        let Some(Found {
+            dir, manifest: m, ..
+        }) = by_shard.get(&number)
+        else {
+            c.missing.push(format!(
                 "shard {} (not run: no {})",
                 shard.label(),
                 shard.manifest_name()
@@ -154,20 +242,22 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
                 )
             };
             let Some(rec) = m.parts.get(&chunk) else {
-                missing.push(format!("{}: not computed", what()));
+                c.missing.push(format!("{}: not computed", what()));
                 continue;
             };
             let path = dir.join(&rec.file);
-            listed.insert(std::fs::canonicalize(&path).unwrap_or(path.clone()));
+            c.listed
+                .insert(std::fs::canonicalize(&path).unwrap_or(path.clone()));
             let (df, meta) = match verify_part(dir, rec, shard) {
                 Ok(read) => read,
                 Err(why) => {
-                    missing.push(format!("{}: {} {why}", what(), path.display()));
+                    c.missing
+                        .push(format!("{}: {} {why}", what(), path.display()));
                     continue;
                 }
             };
             if rec.first_position != want.start || rec.designs < want.len() {
-                missing.push(format!(
+                c.missing.push(format!(
                     "{}: {} holds {} of its {} designs (an earlier --limit)",
                     what(),
                     path.display(),
@@ -177,27 +267,32 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
                 continue;
             }
             if meta.get("fingerprint") != Some(&first.fingerprint) {
-                return Err(HevxError::Invalid(format!(
-                    "{}: its fingerprint ({}) is not its shard's ({}); refusing to merge",
+                return Err(HevxError::Merge(format!(
+                    "{}: its fingerprint ({}) is not its shard's ({})",
                     path.display(),
                     meta.get("fingerprint").map_or("none", |s| s.as_str()),
                     first.fingerprint
                 )));
             }
-            backends.extend(meta.get("backend").cloned());
-            adapters.extend(meta.get("adapter").cloned());
-            if sweep_text.is_none() {
-                sweep_text = meta.get("sweep_text").cloned();
+            c.backends.extend(meta.get("backend").cloned());
+            c.adapters.extend(meta.get("adapter").cloned());
+            if c.sweep_text.is_none() {
+                c.sweep_text = meta.get("sweep_text").cloned();
             }
-            frames.push(df);
+            c.frames.push(df);
         }
     }
-    // Part files no manifest records: copied in, or left between a write and its record.
-    for d in by_shard
-        .values()
-        .map(|(d, _, _)| d)
-        .collect::<BTreeSet<_>>()
-    {
+    Ok(c)
+}
+
+/// Part files no manifest records (copied in, or left between a write and its record): refused,
+/// or with `allow_partial` ignored with a warning.
+fn check_unrecorded_parts(
+    by_shard: &BTreeMap<usize, Found>,
+    listed: &BTreeSet<PathBuf>,
+    allow_partial: bool,
+) -> Result<()> {
+    for d in by_shard.values().map(|f| &f.dir).collect::<BTreeSet<_>>() {
         for p in parts(d)? {
             let canon = std::fs::canonicalize(&p).unwrap_or(p.clone());
             if !listed.contains(&canon) {
@@ -207,16 +302,26 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
                     p.display()
                 );
                 if !allow_partial {
-                    return Err(HevxError::Invalid(format!("{why}; refusing to merge")));
+                    return Err(HevxError::Merge(why));
                 }
                 eprintln!("warning: ignoring {why}");
             }
         }
     }
-    let mut all = stack(frames)?;
-    let merged = all.height();
+    Ok(())
+}
+
+/// Refuses a merge that misses designs unless `allow_partial` (then warns), and one of no
+/// design at all.
+fn check_complete(
+    missing: &[String],
+    merged: usize,
+    total: usize,
+    out: &Path,
+    allow_partial: bool,
+) -> Result<()> {
     if !missing.is_empty() {
-        let list = summarise(&missing);
+        let list = summarise(missing);
         if !allow_partial {
             return Err(crate::error::file_error(
                 out,
@@ -235,18 +340,33 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
             "not written: no complete part to merge",
         ));
     }
-    let n_unique = all
-        .column("design_id")
-        .and_then(|c| c.n_unique())
-        .map_err(|e| HevxError::Invalid(e.to_string()))?;
+    Ok(())
+}
+
+/// Refuses a merged table in which a design id appears more than once.
+fn check_no_duplicates(all: &DataFrame, merged: usize) -> Result<()> {
+    let n_unique = all.column("design_id").and_then(|c| c.n_unique())?;
     if n_unique != merged {
-        return Err(HevxError::Invalid(format!(
+        return Err(HevxError::Merge(format!(
             "{} designs appear more than once across the folders (the same shard twice?)",
             merged - n_unique
         )));
     }
+    Ok(())
+}
+
+/// The key-value metadata of the merged file: the sweep's provenance as `first` records it,
+/// every backend and adapter that computed a part, and what is missing.
+fn merged_metadata(
+    first: &Manifest,
+    backends: &BTreeSet<String>,
+    adapters: &BTreeSet<String>,
+    sweep_text: Option<String>,
+    merged: usize,
+    missing: &[String],
+) -> Vec<(String, String)> {
     let join = |s: &BTreeSet<String>| s.iter().cloned().collect::<Vec<_>>().join("; ");
-    let meta: Vec<(String, String)> = [
+    [
         ("hevx_version", first.hevx_version.clone()),
         ("hevx_commit", first.hevx_commit.clone()),
         ("merged_by", crate::io::provenance::label()),
@@ -256,35 +376,19 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<MergeR
         ("sweep_text", sweep_text.unwrap_or_default()),
         ("controller", first.controller.clone()),
         ("cycles", first.cycles.join(",")),
-        ("backend", join(&backends)),
-        ("adapter", join(&adapters)),
-        ("shard_count", count.to_string()),
-        ("designs_total", total.to_string()),
+        ("backend", join(backends)),
+        ("adapter", join(adapters)),
+        ("shard_count", first.shard_count.to_string()),
+        ("designs_total", first.designs_total.to_string()),
         ("designs_merged", merged.to_string()),
         ("missing", missing.join("; ")),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
-    .collect();
-    crate::io::trace::atomic_write(out, |f| {
-        let kv = Some(KeyValueMetadata::from_static(meta.clone()));
-        ParquetWriter::new(f)
-            .with_key_value_metadata(kv)
-            .finish(&mut all)
-            .map(|_| ())
-            .map_err(std::io::Error::other)
-    })?;
-    Ok(MergeReport {
-        designs_merged: merged,
-        designs_total: total,
-        shards: by_shard.len(),
-        parts: listed.len(),
-        missing,
-        fingerprint: first.fingerprint.clone(),
-        out: out.to_path_buf(),
-    })
+    .collect()
 }
 
+/// The parts as one table sorted by `design_id`; parts of different columns are refused.
 fn stack(frames: Vec<DataFrame>) -> Result<DataFrame> {
     let mut it = frames.into_iter();
     let Some(mut all) = it.next() else {
@@ -292,10 +396,9 @@ fn stack(frames: Vec<DataFrame>) -> Result<DataFrame> {
     };
     for df in it {
         all.vstack_mut(&df)
-            .map_err(|e| HevxError::Invalid(format!("parts do not share a schema: {e}")))?;
+            .map_err(|e| HevxError::Merge(format!("parts do not share a schema: {e}")))?;
     }
-    all.sort(["design_id"], SortMultipleOptions::default())
-        .map_err(|e| HevxError::Invalid(e.to_string()))
+    Ok(all.sort(["design_id"], SortMultipleOptions::default())?)
 }
 
 /// The first entries of a list of what is missing, and how many more.
