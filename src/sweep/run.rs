@@ -250,32 +250,84 @@ pub fn verify_part(
 pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
     let t0 = std::time::Instant::now();
     let shard = o.shard;
-    let total = sweep.len();
-    let perf_params = PerfParams::default();
-    let fp = Fingerprint::of(sweep, &perf_params);
-    let fingerprint = fp.hash();
-    let shard_designs = shard.designs(total);
-    let designs = o.limit.map_or(shard_designs, |l| l.min(shard_designs));
-    let cd = sweep.chunk_designs;
-    let n_chunks = designs.div_ceil(cd);
+    let plan = Plan::new(sweep, o);
 
     std::fs::create_dir_all(&o.out).map_err(|e| HevxError::io(&o.out, e))?;
     let _lock = lock_shard(&o.out, shard)?;
-    // Every other shard in the folder must be of this sweep, with these inputs, split as this.
     let mpath = o.out.join(shard.manifest_name());
+    check_other_shards(o, &mpath, &plan)?;
+    let mut manifest = open_manifest(sweep, o, &mpath, &plan)?;
+    clear_own_temporaries(&o.out, shard);
+
+    let tally = run_chunks(sweep, o, &plan, &mpath, &mut manifest)?;
+    Ok(RunSummary {
+        designs_total: plan.total,
+        designs_this_shard: plan.designs,
+        shard: shard.label(),
+        chunks: plan.n_chunks,
+        chunks_written: tally.written,
+        chunks_skipped: tally.skipped,
+        chunks_recomputed: tally.recomputed,
+        interrupted: tally.interrupted,
+        wall_s: t0.elapsed().as_secs_f64(),
+        backend: tally.backend_label,
+        fingerprint: plan.fingerprint,
+        out: o.out.clone(),
+    })
+}
+
+/// What a run of one shard covers: the sweep's and this run's designs (after `--limit`), its
+/// chunks, and the inputs' fingerprint.
+struct Plan {
+    total: usize,
+    /// Designs this run takes of its shard.
+    designs: usize,
+    chunk_designs: usize,
+    n_chunks: usize,
+    perf_params: PerfParams,
+    fp: Fingerprint,
+    /// `fp`'s hash.
+    fingerprint: String,
+}
+
+impl Plan {
+    fn new(sweep: &Sweep, o: &RunOptions) -> Plan {
+        let total = sweep.len();
+        let perf_params = PerfParams::default();
+        let fp = Fingerprint::of(sweep, &perf_params);
+        let fingerprint = fp.hash();
+        let shard_designs = o.shard.designs(total);
+        let designs = o.limit.map_or(shard_designs, |l| l.min(shard_designs));
+        let chunk_designs = sweep.chunk_designs;
+        Plan {
+            total,
+            designs,
+            chunk_designs,
+            n_chunks: designs.div_ceil(chunk_designs),
+            perf_params,
+            fp,
+            fingerprint,
+        }
+    }
+}
+
+/// Every other shard in the output folder (every manifest but `mpath`) must be of this sweep,
+/// with these inputs, split as this.
+fn check_other_shards(o: &RunOptions, mpath: &Path, plan: &Plan) -> Result<()> {
+    let shard = o.shard;
     for (name, path) in manifests_in(&o.out)? {
         if path == mpath {
             continue;
         }
         let other = read_manifest(&path)?;
-        if other.fingerprint != fingerprint {
+        if other.fingerprint != plan.fingerprint {
             return Err(crate::error::file_error(
                 &o.out,
                 format!(
                     "holds shard {} of another sweep, or of this sweep from other inputs ({} \
                  changed); use another --out",
                     other.shard().label(),
-                    fp.changes_from(&other.fingerprint_inputs).join(", ")
+                    plan.fp.changes_from(&other.fingerprint_inputs).join(", ")
                 ),
             ));
         }
@@ -292,10 +344,17 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
             ));
         }
     }
-    let mut manifest = if mpath.exists() {
-        let old = read_manifest(&mpath)?;
-        if old.fingerprint != fingerprint {
-            let changed = fp.changes_from(&old.fingerprint_inputs);
+    Ok(())
+}
+
+/// The shard's manifest: the one at `mpath` when resuming (refused if of other inputs, or
+/// without `--resume`), else a new one without parts, created only if absent.
+fn open_manifest(sweep: &Sweep, o: &RunOptions, mpath: &Path, plan: &Plan) -> Result<Manifest> {
+    let shard = o.shard;
+    if mpath.exists() {
+        let old = read_manifest(mpath)?;
+        if old.fingerprint != plan.fingerprint {
+            let changed = plan.fp.changes_from(&old.fingerprint_inputs);
             return Err(crate::error::file_error(
                 &o.out,
                 format!(
@@ -320,67 +379,68 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
                 ),
             ));
         }
-        old
-    } else {
-        let m = Manifest {
-            format: MANIFEST_FORMAT.into(),
-            hevx_version: crate::io::provenance::VERSION.into(),
-            hevx_commit: crate::io::provenance::COMMIT.into(),
-            sweep_file: sweep.path.display().to_string(),
-            fingerprint: fingerprint.clone(),
-            fingerprint_inputs: fp.clone(),
-            designs_total: total,
-            chunk_designs: cd,
-            shard_number: shard.index + 1,
-            shard_count: shard.count,
-            cycles: sweep.cycles.iter().map(|c| c.name.clone()).collect(),
-            controller: sweep.controller.name().into(),
-            parts: BTreeMap::new(),
-        };
-        write_manifest(&mpath, &m, true)?;
-        m
+        return Ok(old);
+    }
+    let m = Manifest {
+        format: MANIFEST_FORMAT.into(),
+        hevx_version: crate::io::provenance::VERSION.into(),
+        hevx_commit: crate::io::provenance::COMMIT.into(),
+        sweep_file: sweep.path.display().to_string(),
+        fingerprint: plan.fingerprint.clone(),
+        fingerprint_inputs: plan.fp.clone(),
+        designs_total: plan.total,
+        chunk_designs: plan.chunk_designs,
+        shard_number: shard.index + 1,
+        shard_count: shard.count,
+        cycles: sweep.cycles.iter().map(|c| c.name.clone()).collect(),
+        controller: sweep.controller.name().into(),
+        parts: BTreeMap::new(),
     };
-    clear_own_temporaries(&o.out, shard);
+    write_manifest(mpath, &m, true)?;
+    Ok(m)
+}
 
-    let mut written = 0;
-    let mut skipped = 0;
-    let mut recomputed = 0;
-    let mut interrupted = false;
-    let mut backend_label = String::new();
-    let mut done_designs = 0usize;
+/// What the chunks of a run came to.
+#[derive(Default)]
+struct Tally {
+    written: usize,
+    skipped: usize,
+    recomputed: usize,
+    interrupted: bool,
+    backend_label: String,
+    /// Designs evaluated by this run (for its rate).
+    done_designs: usize,
+}
+
+/// Computes every chunk the manifest does not hold complete and intact, in order, recording
+/// each part in the manifest once written; stops before the next chunk when `o.stop` is set.
+fn run_chunks(
+    sweep: &Sweep,
+    o: &RunOptions,
+    plan: &Plan,
+    mpath: &Path,
+    manifest: &mut Manifest,
+) -> Result<Tally> {
+    let shard = o.shard;
+    let designs = plan.designs;
+    let mut tally = Tally::default();
     let t_run = std::time::Instant::now();
     // The device and its pipelines once for the whole run (only if there is work).
     let mut evaluator: Option<Evaluator> = None;
-    for chunk in 0..n_chunks {
-        let positions = Shard::chunk_positions(chunk, cd, designs);
+    for chunk in 0..plan.n_chunks {
+        let positions = Shard::chunk_positions(chunk, plan.chunk_designs, designs);
         let part_name = shard.part_name(chunk);
         let part_path = o.out.join(&part_name);
-        if let Some(rec) = manifest.parts.get(&chunk) {
-            let covers = rec.first_position == positions.start && rec.designs >= positions.len();
-            match verify_part(&o.out, rec, shard) {
-                Ok(_) if covers => {
-                    skipped += 1;
-                    continue;
-                }
-                Ok(_) => eprintln!(
-                    "{}: holds {} of chunk {chunk}'s {} designs (an earlier --limit); computing \
-                     the chunk",
-                    part_path.display(),
-                    rec.designs,
-                    positions.len()
-                ),
-                Err(why) => eprintln!("{}: {why}; computing it again", part_path.display()),
+        match part_state(manifest, &o.out, shard, chunk, &positions, &part_path) {
+            PartState::Complete => {
+                tally.skipped += 1;
+                continue;
             }
-            recomputed += 1;
-        } else if part_path.exists() {
-            eprintln!(
-                "{}: not in the shard's manifest (left by an interrupted run); computing it again",
-                part_path.display()
-            );
-            recomputed += 1;
+            PartState::Redo => tally.recomputed += 1,
+            PartState::Absent => {}
         }
         if o.stop.load(Ordering::SeqCst) {
-            interrupted = true;
+            tally.interrupted = true;
             break;
         }
         let ids: Vec<usize> = positions.clone().map(|p| shard.design_id(p)).collect();
@@ -397,49 +457,105 @@ pub fn run_sweep(sweep: &Sweep, o: &RunOptions) -> Result<RunSummary> {
             sweep.controller,
             &sweep.control,
         )?;
-        backend_label = label.clone();
-        let perf = crate::eval::perf::performance_many(&chunk_designs, &perf_params);
+        tally.backend_label = label.clone();
+        let perf = crate::eval::perf::performance_many(&chunk_designs, &plan.perf_params);
         let table = chunk_table(sweep, &ids, &chunk_designs, &records, &perf);
-        let meta = part_metadata(sweep, &fp, o.backend, &label, shard, chunk);
+        let meta = part_metadata(sweep, &plan.fp, o.backend, &label, shard, chunk);
         write_table_with_metadata(&table, &part_path, &meta)?;
-        let bytes = std::fs::read(&part_path).map_err(|e| HevxError::io(&part_path, e))?;
-        manifest.parts.insert(
+        record_part(
+            manifest,
+            mpath,
             chunk,
-            PartRecord {
-                file: part_name,
-                first_position: positions.start,
-                designs: ids.len(),
-                blake3: hash_hex(&bytes),
-            },
-        );
-        write_manifest(&mpath, &manifest, false)?;
-        written += 1;
-        done_designs += ids.len();
+            part_name,
+            &part_path,
+            positions.start,
+            ids.len(),
+        )?;
+        tally.written += 1;
+        tally.done_designs += ids.len();
         let left: usize = designs - positions.end;
         progress(
             chunk,
-            n_chunks,
+            plan.n_chunks,
             ids.len(),
             designs - left,
             designs,
-            done_designs,
+            tally.done_designs,
             t_run.elapsed().as_secs_f64(),
         );
     }
-    Ok(RunSummary {
-        designs_total: total,
-        designs_this_shard: designs,
-        shard: shard.label(),
-        chunks: n_chunks,
-        chunks_written: written,
-        chunks_skipped: skipped,
-        chunks_recomputed: recomputed,
-        interrupted,
-        wall_s: t0.elapsed().as_secs_f64(),
-        backend: backend_label,
-        fingerprint,
-        out: o.out.clone(),
-    })
+    Ok(tally)
+}
+
+/// What a resumed run finds of one chunk's part.
+enum PartState {
+    /// Recorded, intact and holding every design of the chunk: kept.
+    Complete,
+    /// Recorded but damaged or short (an earlier `--limit`), or present but not recorded
+    /// (left by an interrupted run): computed again.
+    Redo,
+    /// Neither recorded nor present.
+    Absent,
+}
+
+/// Whether the part of `chunk` (shard positions `positions`, file `part_path`) is kept or
+/// computed (again), saying why on standard error when it is computed again.
+fn part_state(
+    manifest: &Manifest,
+    out: &Path,
+    shard: Shard,
+    chunk: usize,
+    positions: &std::ops::Range<usize>,
+    part_path: &Path,
+) -> PartState {
+    if let Some(rec) = manifest.parts.get(&chunk) {
+        let covers = rec.first_position == positions.start && rec.designs >= positions.len();
+        match verify_part(out, rec, shard) {
+            Ok(_) if covers => return PartState::Complete,
+            Ok(_) => eprintln!(
+                "{}: holds {} of chunk {chunk}'s {} designs (an earlier --limit); computing \
+                 the chunk",
+                part_path.display(),
+                rec.designs,
+                positions.len()
+            ),
+            Err(why) => eprintln!("{}: {why}; computing it again", part_path.display()),
+        }
+        PartState::Redo
+    } else if part_path.exists() {
+        eprintln!(
+            "{}: not in the shard's manifest (left by an interrupted run); computing it again",
+            part_path.display()
+        );
+        PartState::Redo
+    } else {
+        PartState::Absent
+    }
+}
+
+/// Records the part just written at `part_path` (file `part_name`, from shard position
+/// `first_position`, `designs` designs) with its hash in the manifest as its `chunk`, and
+/// rewrites the manifest at `mpath` in place.
+fn record_part(
+    manifest: &mut Manifest,
+    mpath: &Path,
+    chunk: usize,
+    part_name: String,
+    part_path: &Path,
+    first_position: usize,
+    designs: usize,
+) -> Result<()> {
+    let bytes = std::fs::read(part_path).map_err(|e| HevxError::io(part_path, e))?;
+    manifest.parts.insert(
+        chunk,
+        PartRecord {
+            file: part_name,
+            first_position,
+            designs,
+            blake3: hash_hex(&bytes),
+        },
+    );
+    write_manifest(mpath, manifest, false)
 }
 
 /// The key-value metadata every part carries.
