@@ -17,6 +17,9 @@ pub fn epa_combined_mpg(udds_mpg: f64, hwfet_mpg: f64) -> f64 {
     1.0 / (0.55 / udds_mpg + 0.45 / hwfet_mpg)
 }
 
+/// A named column of a results table.
+type Column = (String, ColumnData);
+
 /// One row per design: id, the swept keys, mass, per-cycle results, the EPA combination and
 /// the verdict.
 pub fn chunk_table(
@@ -26,8 +29,68 @@ pub fn chunk_table(
     records: &[EvalRecord],
     perf: &[PerfMetrics],
 ) -> Table {
-    let nc = sweep.cycles.len();
-    let mut cols: Vec<(String, ColumnData)> = vec![(
+    let r = ChunkRecords::new(designs, records, sweep.cycles.len());
+    let mut cols = identity_columns(sweep, ids);
+    cols.push((
+        "mass_kg".into(),
+        ColumnData::F64((0..r.designs()).map(|i| r.rec(i, 0).mass_kg).collect()),
+    ));
+    for (c, cy) in sweep.cycles.iter().enumerate() {
+        cols.extend(cycle_columns(&r, c, &cy.name));
+    }
+    cols.extend(combined_columns(sweep, &r));
+    cols.extend(perf_columns(perf));
+    cols.extend(verdict_columns(sweep, &r));
+    Table { columns: cols }
+}
+
+/// The evaluation records of a chunk (design-major: every cycle of design 0, then of design 1,
+/// …) with each design's vehicle, for the SOC-corrected figures.
+struct ChunkRecords<'a> {
+    records: &'a [EvalRecord],
+    /// Cycles per design.
+    nc: usize,
+    vehicles: Vec<Vehicle>,
+}
+
+impl<'a> ChunkRecords<'a> {
+    fn new(designs: &[Design], records: &'a [EvalRecord], nc: usize) -> Self {
+        ChunkRecords {
+            records,
+            nc,
+            vehicles: designs.iter().map(Design::vehicle).collect(),
+        }
+    }
+
+    /// Number of designs (rows).
+    fn designs(&self) -> usize {
+        self.vehicles.len()
+    }
+
+    /// The record of design `i` (position in the chunk) on cycle `c`.
+    fn rec(&self, i: usize, c: usize) -> &'a EvalRecord {
+        &self.records[i * self.nc + c]
+    }
+
+    /// Fuel and economy with the SOC change charged as fuel (seed eq 3.2), for comparing
+    /// designs that end at different SOCs within the charge-sustaining band: (kg, mpg).
+    fn corrected(&self, i: usize, c: usize) -> (f64, Option<f64>) {
+        let r = self.rec(i, c);
+        let v = &self.vehicles[i];
+        let stored = battery_stored_energy_change_j(&v.battery, r.soc_initial, r.soc_final);
+        let kg = soc_corrected_fuel_kg(r.fuel_kg, stored, v.engine.lhv_j_per_kg);
+        let mpg = r
+            .mpg
+            .filter(|_| kg > 0.0 && r.fuel_kg > 0.0)
+            .map(|m| m * r.fuel_kg / kg);
+        (kg, mpg)
+    }
+}
+
+/// `design_id`, one column per swept key (its value) and `design` ("baseline" for the point
+/// that is the base design, `design-<id>` otherwise).
+fn identity_columns(sweep: &Sweep, ids: &[usize]) -> Vec<Column> {
+    let mut cols: Vec<Column> = vec![(
         "design_id".into(),
         ColumnData::U32(ids.iter().map(|&i| i as u32).collect()),
     )];
@@ -63,137 +126,142 @@ pub fn chunk_table(
                 .collect(),
         ),
     ));
-    let rec = |i: usize, c: usize| &records[i * nc + c];
-    let vehicles: Vec<Vehicle> = designs.iter().map(Design::vehicle).collect();
-    // Fuel and economy with the SOC change charged as fuel (seed eq 3.2), for comparing
-    // designs that end at different SOCs within the charge-sustaining band.
-    let corrected = |i: usize, c: usize| -> (f64, Option<f64>) {
-        let r = rec(i, c);
-        let v = &vehicles[i];
-        let stored = battery_stored_energy_change_j(&v.battery, r.soc_initial, r.soc_final);
-        let kg = soc_corrected_fuel_kg(r.fuel_kg, stored, v.engine.lhv_j_per_kg);
-        let mpg = r
-            .mpg
-            .filter(|_| kg > 0.0 && r.fuel_kg > 0.0)
-            .map(|m| m * r.fuel_kg / kg);
-        (kg, mpg)
+    cols
+}
+
+/// The results of cycle `c` (named `name`), raw and SOC-corrected, each column prefixed with
+/// the cycle's name.
+fn cycle_columns(r: &ChunkRecords, c: usize, name: &str) -> Vec<Column> {
+    let n = r.designs();
+    // A figure the model could not produce (a run that left its physics) is null, never NaN.
+    let f = |g: &dyn Fn(&EvalRecord) -> f64| {
+        ColumnData::OptF64(
+            (0..n)
+                .map(|i| Some(g(r.rec(i, c))).filter(|x| x.is_finite()))
+                .collect(),
+        )
     };
-    cols.push((
-        "mass_kg".into(),
-        ColumnData::F64((0..designs.len()).map(|i| rec(i, 0).mass_kg).collect()),
-    ));
-    for (c, cy) in sweep.cycles.iter().enumerate() {
-        let name = &cy.name;
-        // A figure the model could not produce (a run that left its physics) is null, never NaN.
-        let f = |g: &dyn Fn(&EvalRecord) -> f64| {
-            ColumnData::OptF64(
-                (0..designs.len())
-                    .map(|i| Some(g(rec(i, c))).filter(|x| x.is_finite()))
-                    .collect(),
-            )
-        };
-        let of = |g: &dyn Fn(&EvalRecord) -> Option<f64>| {
-            ColumnData::OptF64((0..designs.len()).map(|i| g(rec(i, c))).collect())
-        };
-        cols.push((format!("{name}_fuel_kg"), f(&|r| r.fuel_kg)));
-        cols.push((format!("{name}_mpg"), of(&|r| r.mpg)));
-        cols.push((format!("{name}_l_per_100km"), f(&|r| r.l_per_100km)));
-        cols.push((format!("{name}_soc_final"), f(&|r| r.soc_final)));
-        cols.push((
+    let of = |g: &dyn Fn(&EvalRecord) -> Option<f64>| {
+        ColumnData::OptF64((0..n).map(|i| g(r.rec(i, c))).collect())
+    };
+    vec![
+        (format!("{name}_fuel_kg"), f(&|r| r.fuel_kg)),
+        (format!("{name}_mpg"), of(&|r| r.mpg)),
+        (format!("{name}_l_per_100km"), f(&|r| r.l_per_100km)),
+        (format!("{name}_soc_final"), f(&|r| r.soc_final)),
+        (
             format!("{name}_delta_e_over_fuel"),
             f(&|r| r.delta_e_over_fuel),
-        ));
-        cols.push((format!("{name}_lambda0_kg"), of(&|r| r.lambda0)));
-        cols.push((
+        ),
+        (format!("{name}_lambda0_kg"), of(&|r| r.lambda0)),
+        (
             format!("{name}_converged"),
             ColumnData::Bool(
-                (0..designs.len())
-                    .map(|i| rec(i, c).converged.unwrap_or(true))
+                (0..n)
+                    .map(|i| r.rec(i, c).converged.unwrap_or(true))
                     .collect(),
             ),
-        ));
-        cols.push((format!("{name}_unmet_demand_s"), f(&|r| r.unmet_demand_s)));
+        ),
+        (format!("{name}_unmet_demand_s"), f(&|r| r.unmet_demand_s)),
         // Which shooting `pmp` kept: the SOC-dependent co-state ("pmp") or the constant one
         // ("ecms"); null for controllers without a choice.
-        cols.push((
+        (
             format!("{name}_costate_model"),
-            ColumnData::OptStr(
-                (0..designs.len())
-                    .map(|i| rec(i, c).costate_model.clone())
-                    .collect(),
-            ),
-        ));
-        cols.push((
+            ColumnData::OptStr((0..n).map(|i| r.rec(i, c).costate_model.clone()).collect()),
+        ),
+        (
             format!("{name}_fuel_soc_corrected_kg"),
             ColumnData::OptF64(
-                (0..designs.len())
-                    .map(|i| Some(corrected(i, c).0).filter(|x| x.is_finite()))
+                (0..n)
+                    .map(|i| Some(r.corrected(i, c).0).filter(|x| x.is_finite()))
                     .collect(),
             ),
-        ));
-        cols.push((
+        ),
+        (
             format!("{name}_mpg_soc_corrected"),
-            ColumnData::OptF64((0..designs.len()).map(|i| corrected(i, c).1).collect()),
-        ));
-    }
+            ColumnData::OptF64((0..n).map(|i| r.corrected(i, c).1).collect()),
+        ),
+    ]
+}
+
+/// The EPA combination of UDDS and HWFET, raw and SOC-corrected; none unless the sweep runs
+/// both cycles.
+fn combined_columns(sweep: &Sweep, r: &ChunkRecords) -> Vec<Column> {
     let idx = |n: &str| sweep.cycles.iter().position(|c| c.name == n);
-    if let (Some(u), Some(h)) = (idx("udds"), idx("hwfet")) {
-        cols.push((
+    let (Some(u), Some(h)) = (idx("udds"), idx("hwfet")) else {
+        return Vec::new();
+    };
+    let n = r.designs();
+    vec![
+        (
             "mpg_combined".into(),
             ColumnData::OptF64(
-                (0..designs.len())
-                    .map(|i| match (rec(i, u).mpg, rec(i, h).mpg) {
+                (0..n)
+                    .map(|i| match (r.rec(i, u).mpg, r.rec(i, h).mpg) {
                         (Some(a), Some(b)) => Some(epa_combined_mpg(a, b)),
                         _ => None,
                     })
                     .collect(),
             ),
-        ));
-        cols.push((
+        ),
+        (
             "mpg_combined_soc_corrected".into(),
             ColumnData::OptF64(
-                (0..designs.len())
-                    .map(|i| match (corrected(i, u).1, corrected(i, h).1) {
+                (0..n)
+                    .map(|i| match (r.corrected(i, u).1, r.corrected(i, h).1) {
                         (Some(a), Some(b)) => Some(epa_combined_mpg(a, b)),
                         _ => None,
                     })
                     .collect(),
             ),
-        ));
-    }
+        ),
+    ]
+}
+
+/// The performance metrics: acceleration, top speed, gradeability, towing and braking.
+fn perf_columns(perf: &[PerfMetrics]) -> Vec<Column> {
     let pf = |g: &dyn Fn(&PerfMetrics) -> f64| ColumnData::F64(perf.iter().map(g).collect());
     let po =
         |g: &dyn Fn(&PerfMetrics) -> Option<f64>| ColumnData::OptF64(perf.iter().map(g).collect());
-    cols.push(("accel_0_60_s".into(), po(&|m| m.accel_0_60_s)));
-    cols.push(("accel_30_50_s".into(), po(&|m| m.accel_30_50_s)));
-    cols.push(("accel_50_70_s".into(), po(&|m| m.accel_50_70_s)));
-    cols.push(("top_speed_mph".into(), pf(&|m| m.top_speed_mph)));
-    cols.push(("grade_55mph_pct".into(), pf(&|m| m.grade_55mph_pct)));
-    cols.push(("grade_launch_pct".into(), pf(&|m| m.grade_launch_pct)));
-    cols.push(("tow_mass_kg".into(), pf(&|m| m.tow_mass_kg)));
-    cols.push(("stop_60_0_m".into(), pf(&|m| m.stop_60_0_m)));
+    vec![
+        ("accel_0_60_s".into(), po(&|m| m.accel_0_60_s)),
+        ("accel_30_50_s".into(), po(&|m| m.accel_30_50_s)),
+        ("accel_50_70_s".into(), po(&|m| m.accel_50_70_s)),
+        ("top_speed_mph".into(), pf(&|m| m.top_speed_mph)),
+        ("grade_55mph_pct".into(), pf(&|m| m.grade_55mph_pct)),
+        ("grade_launch_pct".into(), pf(&|m| m.grade_launch_pct)),
+        ("tow_mass_kg".into(), pf(&|m| m.tow_mass_kg)),
+        ("stop_60_0_m".into(), pf(&|m| m.stop_60_0_m)),
+    ]
+}
+
+/// The verdict: `feasible` (on every cycle) and `infeasible_reason` (each failing cycle's
+/// reason, "cycle: why", joined by "; "; null when feasible).
+fn verdict_columns(sweep: &Sweep, r: &ChunkRecords) -> Vec<Column> {
+    let nc = sweep.cycles.len();
     let reason = |i: usize| -> Option<String> {
         let rs: Vec<String> = (0..nc)
             .filter_map(|c| {
-                rec(i, c)
+                r.rec(i, c)
                     .infeasible_reason
                     .as_ref()
-                    .map(|r| format!("{}: {r}", sweep.cycles[c].name))
+                    .map(|why| format!("{}: {why}", sweep.cycles[c].name))
             })
             .collect();
         (!rs.is_empty()).then(|| rs.join("; "))
     };
-    cols.push((
-        "feasible".into(),
-        ColumnData::Bool(
-            (0..designs.len())
-                .map(|i| (0..nc).all(|c| rec(i, c).feasible))
-                .collect(),
+    vec![
+        (
+            "feasible".into(),
+            ColumnData::Bool(
+                (0..r.designs())
+                    .map(|i| (0..nc).all(|c| r.rec(i, c).feasible))
+                    .collect(),
+            ),
         ),
-    ));
-    cols.push((
-        "infeasible_reason".into(),
-        ColumnData::OptStr((0..designs.len()).map(reason).collect()),
-    ));
-    Table { columns: cols }
+        (
+            "infeasible_reason".into(),
+            ColumnData::OptStr((0..r.designs()).map(reason).collect()),
+        ),
+    ]
 }
