@@ -457,39 +457,15 @@ fn parse_header(header_line: &str, file: &Path) -> Result<Header> {
 /// two samples (line 0 for an empty file, else the last non-blank line), or more than
 /// [`MAX_CYCLE_SAMPLES`] (line 0, with the count).
 pub fn from_csv_str(text: &str, file: &Path) -> Result<Cycle> {
-    let err = |line: usize, message: String| cycle_error(file, line, message);
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let lines: Vec<&str> = text
-        .split('\n')
-        .map(|l| l.strip_suffix('\r').unwrap_or(l))
-        .collect();
-    // Blank trailing lines are ignored; `n_lines` is the number of lines that count.
-    let n_lines = lines
-        .iter()
-        .rposition(|l| !l.trim().is_empty())
-        .map_or(0, |i| i + 1);
-    if n_lines == 0 {
-        return Err(err(
-            0,
-            "the file is empty (found 0 samples): expected a header such as \
-             `time_s,speed_mps,grade` and at least two samples"
-                .to_string(),
-        ));
-    }
-
+    let lines = counted_lines(text, file)?;
     let header_line = lines[0];
-    let Header {
-        names: headers,
-        roles,
-        time_col,
-        speed_col,
-        speed_factor,
-    } = parse_header(header_line, file)?;
+    let header = parse_header(header_line, file)?;
 
     // Data rows.
-    let n_rows = n_lines - 1;
+    let n_rows = lines.len() - 1;
     if n_rows > MAX_CYCLE_SAMPLES {
-        return Err(err(
+        return Err(cycle_error(
+            file,
             0,
             format!(
                 "{n_rows} samples: more than the {MAX_CYCLE_SAMPLES} a cycle may have (the \
@@ -500,132 +476,19 @@ pub fn from_csv_str(text: &str, file: &Path) -> Result<Cycle> {
     let mut time_s = Vec::with_capacity(n_rows);
     let mut speed_mps = Vec::with_capacity(n_rows);
     let mut grade = Vec::with_capacity(n_rows);
-    let mut prev: Option<(f64, String, f64)> = None;
-    for (idx, &row) in lines.iter().enumerate().take(n_lines).skip(1) {
+    let mut prev: Option<Sample> = None;
+    for (idx, &row) in lines.iter().enumerate().skip(1) {
         let line = idx + 1;
-        if row.trim().is_empty() {
-            return Err(err(
-                line,
-                format!(
-                    "blank line inside the data (only trailing blank lines are ignored); \
-                     expected {} fields as in the header `{header_line}`",
-                    headers.len()
-                ),
-            ));
+        let sample = parse_row(row, line, &header, header_line, file)?;
+        if let Some(prev) = &prev {
+            check_step(prev, &sample, line, file)?;
         }
-        let fields = split_fields(row).map_err(|m| err(line, m))?;
-        if fields.len() != headers.len() {
-            return Err(err(
-                line,
-                format!(
-                    "expected {} fields as in the header `{header_line}`, found {}: `{row}`",
-                    headers.len(),
-                    fields.len()
-                ),
-            ));
-        }
-        let number = |col: usize| -> Result<f64> {
-            let text = fields[col].as_str();
-            let value: f64 = text.parse().map_err(|_| {
-                err(
-                    line,
-                    format!("column `{}`: `{text}` is not a number", headers[col]),
-                )
-            })?;
-            if !value.is_finite() {
-                return Err(err(
-                    line,
-                    format!("column `{}`: `{text}` is not finite", headers[col]),
-                ));
-            }
-            Ok(value)
-        };
-        // Columns in file order, so that the first bad field on a line is the one reported.
-        let mut t = 0.0;
-        let mut v = 0.0;
-        let mut g = 0.0;
-        for (col, role) in roles.iter().enumerate() {
-            match role {
-                Role::Time => t = number(col)?,
-                Role::Speed(_) => {
-                    v = number(col)?;
-                    if v < 0.0 {
-                        return Err(err(
-                            line,
-                            format!(
-                                "column `{}`: speed `{}` is negative",
-                                headers[col], fields[col]
-                            ),
-                        ));
-                    }
-                }
-                Role::Grade => {
-                    g = number(col)?;
-                    if g.abs() > MAX_ABS_GRADE {
-                        return Err(err(
-                            line,
-                            format!(
-                                "column `{}`: grade `{}` is outside [-1, 1]; grade is \
-                                 rise/run (0.05 for 5 %), not percent",
-                                headers[col], fields[col]
-                            ),
-                        ));
-                    }
-                }
-                Role::Ignored => {}
-            }
-        }
-        // `-0` parses to -0.0, which passes the sign check; store it as +0.0.
-        let v_mps = if v == 0.0 { 0.0 } else { v * speed_factor };
-        if v_mps > MAX_SPEED_MPS {
-            return Err(err(
-                line,
-                format!(
-                    "speed `{}` is {v_mps:.1} m/s, above the {MAX_SPEED_MPS} m/s (360 km/h) a \
-                     road vehicle of the model can reach; check the speed column's unit",
-                    fields[speed_col]
-                ),
-            ));
-        }
-        if let Some((prev_t, prev_text, prev_v)) = &prev {
-            if t <= *prev_t {
-                return Err(err(
-                    line,
-                    format!(
-                        "time `{}` is not greater than the previous time `{prev_text}`; \
-                         time must strictly increase",
-                        fields[time_col]
-                    ),
-                ));
-            }
-            let accel = (v_mps - prev_v) / (t - prev_t);
-            if accel.abs() > MAX_ABS_ACCEL_MPS2 {
-                return Err(err(
-                    line,
-                    format!(
-                        "acceleration {accel:.4e} m/s² from the previous sample (speed {prev_v} \
-                         to {v_mps} m/s in {:e} s) is beyond ±{MAX_ABS_ACCEL_MPS2} m/s², more \
-                         than a road vehicle can do; check the time and speed columns",
-                        t - prev_t
-                    ),
-                ));
-            }
-        }
-        prev = Some((t, fields[time_col].clone(), v_mps));
-        time_s.push(t);
-        speed_mps.push(v_mps);
-        grade.push(if g == 0.0 { 0.0 } else { g });
+        time_s.push(sample.time_s);
+        speed_mps.push(sample.speed_mps);
+        grade.push(sample.grade);
+        prev = Some(sample);
     }
-    if time_s.len() < 2 {
-        return Err(err(
-            n_lines,
-            format!(
-                "found {} sample{}; a cycle needs at least two",
-                time_s.len(),
-                if time_s.len() == 1 { "" } else { "s" }
-            ),
-        ));
-    }
+    check_sample_count(time_s.len(), lines.len(), file)?;
     let name = file
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -637,6 +500,181 @@ pub fn from_csv_str(text: &str, file: &Path) -> Result<Cycle> {
         grade,
         key_off_s: Vec::new(),
     })
+}
+
+/// The lines of `text` that count (a UTF-8 BOM and CR line ends removed, blank trailing lines
+/// dropped), the header first; an empty file is refused (line 0).
+fn counted_lines<'t>(text: &'t str, file: &Path) -> Result<Vec<&'t str>> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut lines: Vec<&str> = text
+        .split('\n')
+        .map(|l| l.strip_suffix('\r').unwrap_or(l))
+        .collect();
+    // Blank trailing lines are ignored; `n_lines` is the number of lines that count.
+    let n_lines = lines
+        .iter()
+        .rposition(|l| !l.trim().is_empty())
+        .map_or(0, |i| i + 1);
+    if n_lines == 0 {
+        return Err(cycle_error(
+            file,
+            0,
+            "the file is empty (found 0 samples): expected a header such as \
+             `time_s,speed_mps,grade` and at least two samples"
+                .to_string(),
+        ));
+    }
+    lines.truncate(n_lines);
+    Ok(lines)
+}
+
+/// One data row: time, s (and as written, for errors); speed, m/s; grade, rise/run.
+struct Sample {
+    time_s: f64,
+    time_text: String,
+    speed_mps: f64,
+    grade: f64,
+}
+
+/// Parses data row `row` (1-based line `line`) against the header: the header's number of
+/// fields, every used column a finite number, the speed non-negative and below
+/// [`MAX_SPEED_MPS`] once in m/s, the grade within `[-1, 1]`. A negative zero is stored as +0.
+fn parse_row(
+    row: &str,
+    line: usize,
+    header: &Header,
+    header_line: &str,
+    file: &Path,
+) -> Result<Sample> {
+    let err = |message: String| cycle_error(file, line, message);
+    let headers = &header.names;
+    if row.trim().is_empty() {
+        return Err(err(format!(
+            "blank line inside the data (only trailing blank lines are ignored); \
+             expected {} fields as in the header `{header_line}`",
+            headers.len()
+        )));
+    }
+    let fields = split_fields(row).map_err(err)?;
+    if fields.len() != headers.len() {
+        return Err(err(format!(
+            "expected {} fields as in the header `{header_line}`, found {}: `{row}`",
+            headers.len(),
+            fields.len()
+        )));
+    }
+    let number = |col: usize| -> Result<f64> {
+        let text = fields[col].as_str();
+        let value: f64 = text.parse().map_err(|_| {
+            err(format!(
+                "column `{}`: `{text}` is not a number",
+                headers[col]
+            ))
+        })?;
+        if !value.is_finite() {
+            return Err(err(format!(
+                "column `{}`: `{text}` is not finite",
+                headers[col]
+            )));
+        }
+        Ok(value)
+    };
+    // Columns in file order, so that the first bad field on a line is the one reported.
+    let mut t = 0.0;
+    let mut v = 0.0;
+    let mut g = 0.0;
+    for (col, role) in header.roles.iter().enumerate() {
+        match role {
+            Role::Time => t = number(col)?,
+            Role::Speed(_) => {
+                v = number(col)?;
+                if v < 0.0 {
+                    return Err(err(format!(
+                        "column `{}`: speed `{}` is negative",
+                        headers[col], fields[col]
+                    )));
+                }
+            }
+            Role::Grade => {
+                g = number(col)?;
+                if g.abs() > MAX_ABS_GRADE {
+                    return Err(err(format!(
+                        "column `{}`: grade `{}` is outside [-1, 1]; grade is \
+                         rise/run (0.05 for 5 %), not percent",
+                        headers[col], fields[col]
+                    )));
+                }
+            }
+            Role::Ignored => {}
+        }
+    }
+    // `-0` parses to -0.0, which passes the sign check; store it as +0.0.
+    let v_mps = if v == 0.0 {
+        0.0
+    } else {
+        v * header.speed_factor
+    };
+    if v_mps > MAX_SPEED_MPS {
+        return Err(err(format!(
+            "speed `{}` is {v_mps:.1} m/s, above the {MAX_SPEED_MPS} m/s (360 km/h) a \
+             road vehicle of the model can reach; check the speed column's unit",
+            fields[header.speed_col]
+        )));
+    }
+    Ok(Sample {
+        time_s: t,
+        time_text: fields[header.time_col].clone(),
+        speed_mps: v_mps,
+        grade: if g == 0.0 { 0.0 } else { g },
+    })
+}
+
+/// Checks the step from `prev` to `sample` (at 1-based line `line`): time strictly increasing,
+/// acceleration within ±[`MAX_ABS_ACCEL_MPS2`].
+fn check_step(prev: &Sample, sample: &Sample, line: usize, file: &Path) -> Result<()> {
+    let (t, v_mps) = (sample.time_s, sample.speed_mps);
+    let (prev_t, prev_v) = (prev.time_s, prev.speed_mps);
+    if t <= prev_t {
+        return Err(cycle_error(
+            file,
+            line,
+            format!(
+                "time `{}` is not greater than the previous time `{}`; \
+                 time must strictly increase",
+                sample.time_text, prev.time_text
+            ),
+        ));
+    }
+    let accel = (v_mps - prev_v) / (t - prev_t);
+    if accel.abs() > MAX_ABS_ACCEL_MPS2 {
+        return Err(cycle_error(
+            file,
+            line,
+            format!(
+                "acceleration {accel:.4e} m/s² from the previous sample (speed {prev_v} \
+                 to {v_mps} m/s in {:e} s) is beyond ±{MAX_ABS_ACCEL_MPS2} m/s², more \
+                 than a road vehicle can do; check the time and speed columns",
+                t - prev_t
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses fewer than two samples, at the last line that counts (`n_lines`).
+fn check_sample_count(samples: usize, n_lines: usize, file: &Path) -> Result<()> {
+    if samples < 2 {
+        return Err(cycle_error(
+            file,
+            n_lines,
+            format!(
+                "found {} sample{}; a cycle needs at least two",
+                samples,
+                if samples == 1 { "" } else { "s" }
+            ),
+        ));
+    }
+    Ok(())
 }
 
 impl Cycle {
