@@ -112,6 +112,86 @@ pub fn cmd_bench(
     Ok(())
 }
 
+/// `hevx bench --driveability`: designs per second of the dynamic model on each manoeuvre,
+/// over `n` random sizings on all cores (what a sweep's `[driveability]` section costs).
+pub fn cmd_bench_driveability(
+    n: usize,
+    seed: u64,
+    manoeuvres: &[String],
+    step_s: Option<f64>,
+    json: bool,
+) -> Result<()> {
+    let (designs, _) = random_workload(n, seed, &[])?;
+    let section = crate::sweep::driveability::DriveabilityFile {
+        manoeuvres: manoeuvres.to_vec(),
+        controller: ControllerKind::Rules.name().into(),
+        weighting: "wd".into(),
+        step_s,
+        limits: Default::default(),
+    };
+    let d = crate::sweep::driveability::Driveability::from_file(
+        section,
+        crate::dynamic::DynamicParams::default(),
+        std::path::Path::new("--driveability"),
+    )
+    .map_err(|e| crate::error::usage("--driveability", e.to_string()))?;
+    let limits = vec![crate::dynamic::supervisor::RateLimits::default(); designs.len()];
+    let mut rows = Vec::new();
+    for (name, scenario) in &d.manoeuvres {
+        let one = crate::sweep::driveability::Driveability {
+            manoeuvres: vec![(name.clone(), scenario.clone())],
+            ..d.clone()
+        };
+        let t0 = std::time::Instant::now();
+        let cols = one.evaluate(&designs, &limits);
+        let wall = t0.elapsed().as_secs_f64();
+        let reason = cols.iter().find(|(c, _)| c.ends_with("_reason"));
+        let incomplete = match reason {
+            Some((_, crate::io::trace::ColumnData::OptStr(r))) => r.iter().flatten().count(),
+            _ => 0,
+        };
+        rows.push(serde_json::json!({
+            "manoeuvre": name,
+            "simulated_s": scenario.duration_s,
+            "wall_s": wall,
+            "designs_per_s": n as f64 / wall,
+            "designs_with_a_missing_metric": incomplete,
+        }));
+    }
+    let out = serde_json::json!({
+        "backend": "cpu",
+        "threads": rayon::current_num_threads(),
+        "controller": d.controller,
+        "step_s": d.params.integrator.step_s,
+        "designs": n,
+        "seed": seed,
+        "manoeuvres": rows,
+    });
+    if json {
+        crate::outln!("{}", serde_json::to_string_pretty(&out)?)?;
+        return Ok(());
+    }
+    crate::outln!(
+        "dynamic model, {} designs (seed {seed}), controller {}, step {} s, {} threads",
+        n,
+        d.controller,
+        d.params.integrator.step_s,
+        rayon::current_num_threads()
+    )?;
+    crate::outln!("manoeuvre        simulated_s  wall_s  designs_per_s  missing_metric")?;
+    for r in &rows {
+        crate::outln!(
+            "{:<16} {:>11.0} {:>7.2} {:>14.2} {:>15}",
+            r["manoeuvre"].as_str().unwrap_or(""),
+            r["simulated_s"].as_f64().unwrap_or(f64::NAN),
+            r["wall_s"].as_f64().unwrap_or(f64::NAN),
+            r["designs_per_s"].as_f64().unwrap_or(f64::NAN),
+            r["designs_with_a_missing_metric"]
+        )?;
+    }
+    Ok(())
+}
+
 /// The GPU part of the bench's text: the driver, the loop limit, the march's workgroup, the
 /// untimed warm-up (seconds, designs) and where the time went.
 fn print_gpu(g: &GpuSweep, st: &SweepStats, (warmup_s, warmup_designs): (f64, usize)) {

@@ -211,6 +211,14 @@ pub enum Command {
         seed: u64,
         #[command(flatten)]
         optimal: OptimalArgs,
+        /// Instead, the dynamic model: these manoeuvres (comma-separated, e.g.
+        /// hard-accel,tip-in), each timed over every design on all cores under `rules`, as a
+        /// sweep's `[driveability]` section runs them.
+        #[arg(long, value_delimiter = ',')]
+        driveability: Vec<String>,
+        /// The dynamic model's integrator step with --driveability, s (default 0.001).
+        #[arg(long)]
+        step_s: Option<f64>,
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
@@ -397,6 +405,16 @@ fn run_other(command: Command) -> Result<()> {
             )),
         },
         Command::Bench {
+            designs,
+            seed,
+            driveability,
+            step_s,
+            json,
+            ..
+        } if !driveability.is_empty() => {
+            bench::cmd_bench_driveability(designs, seed, &driveability, step_s, json)
+        }
+        Command::Bench {
             backend,
             fallback_adapter,
             designs,
@@ -405,6 +423,7 @@ fn run_other(command: Command) -> Result<()> {
             seed,
             optimal,
             json,
+            ..
         } => bench::cmd_bench(
             backend,
             fallback_adapter,

@@ -59,6 +59,15 @@ pub fn cmd_sweep(
         sweep.chunk_designs,
         shard.label()
     );
+    if let Some(d) = &sweep.driveability {
+        let names: Vec<&str> = d.manoeuvres.iter().map(|(n, _)| n.as_str()).collect();
+        eprintln!(
+            "driveability: {} in the dynamic model, controller {}, step {} s",
+            names.join(", "),
+            d.controller,
+            d.params.integrator.step_s
+        );
+    }
     let opts = crate::sweep::RunOptions {
         backend,
         choice: crate::gpu::device::AdapterChoice::from_env(fallback_adapter),

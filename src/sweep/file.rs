@@ -26,8 +26,11 @@ use serde::Deserialize;
 use crate::control::{ControllerKind, OptimalParams};
 use crate::cycle::{self, Cycle};
 use crate::design::Design;
+use crate::dynamic::supervisor::RateLimits;
 use crate::error::{HevxError, Result};
 use crate::eval::cpu::SplitMix64;
+
+use super::driveability::{with_limit, Driveability, DriveabilityFile, LIMIT_AXIS_PREFIX};
 
 /// The most designs one sweep may hold. Above it a sweep is refused with its count: split the
 /// space into several sweep files (each is its own fingerprint, merge and front). At the GPU
@@ -77,6 +80,8 @@ pub struct SweepFile {
     pub chunk_designs: usize,
     #[serde(default)]
     pub control: OptimalParams,
+    /// Driveability columns from the dynamic model ([`super::driveability`]); none without it.
+    pub driveability: Option<DriveabilityFile>,
     pub axes: toml::Table,
 }
 
@@ -103,7 +108,10 @@ pub struct Sweep {
     pub cycles: Vec<Cycle>,
     pub controller: ControllerKind,
     pub control: OptimalParams,
-    /// (dotted key, values) in file order.
+    /// The `[driveability]` section, checked (with the base design's `[dynamic]` section).
+    pub driveability: Option<Driveability>,
+    /// (dotted key, values) in file order; `limits.KEY` axes set rate limits of the dynamic
+    /// model, the others design keys.
     pub axes: Vec<(String, Vec<f64>)>,
     pub sampling: Sampling,
     pub chunk_designs: usize,
@@ -140,10 +148,14 @@ impl Sweep {
             )
         })?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        let base = match &file.base {
-            Some(b) => Design::from_file(&dir.join(b))
+        let (base, dynamic) = match &file.base {
+            Some(b) => crate::dynamic::read_design(&dir.join(b))
                 .map_err(|e| err(path, "base", format!("value \"{b}\": {e}")))?,
-            None => Design::baseline(),
+            None => (Design::baseline(), Default::default()),
+        };
+        let driveability = match file.driveability.clone() {
+            Some(d) => Some(Driveability::from_file(d, dynamic, path)?),
+            None => None,
         };
         if file.cycles.is_empty() {
             return Err(err(path, "cycles", "value []: name at least one cycle"));
@@ -169,7 +181,7 @@ impl Sweep {
         if file.chunk_designs == 0 {
             return Err(err(path, "chunk_designs", "value 0: must be at least 1"));
         }
-        let axes = Sweep::axes_of(&file.axes, &base, path)?;
+        let axes = Sweep::axes_of(&file.axes, &base, driveability.as_ref(), path)?;
         let sampling = Sweep::sampling_of(&file, path)?;
         let designs = Sweep::design_count(sampling, &axes, file.samples, path)?;
         let lhs = match sampling {
@@ -185,6 +197,7 @@ impl Sweep {
             cycles,
             controller,
             control: file.control,
+            driveability,
             axes,
             sampling,
             chunk_designs: file.chunk_designs,
@@ -202,12 +215,19 @@ impl Sweep {
     fn axes_of(
         file_axes: &toml::Table,
         base: &Design,
+        driveability: Option<&Driveability>,
         path: &Path,
     ) -> Result<Vec<(String, Vec<f64>)>> {
         let mut axes = Vec::new();
         for (key, v) in file_axes {
             let spec = axis_spec(v)
                 .map_err(|m| err(path, &format!("axes.{key}"), format!("value {v}: {m}")))?;
+            if let Some(limit) = key.strip_prefix(LIMIT_AXIS_PREFIX) {
+                let values = limit_axis_values(&spec, limit, driveability)
+                    .map_err(|m| err(path, &format!("axes.{key}"), format!("value {v}: {m}")))?;
+                axes.push((key.clone(), values));
+                continue;
+            }
             let values = axis_values(&spec)
                 .map_err(|m| err(path, &format!("axes.{key}"), format!("value {v}: {m}")))?;
             for x in [values[0], *values.last().unwrap()] {
@@ -340,14 +360,80 @@ impl Sweep {
         }
     }
 
-    /// Design `id`.
+    /// Design `id` (the design keys of its point; its rate limits are [`Sweep::limits`]).
     pub fn design(&self, id: usize) -> Result<Design> {
         let p = self.point(id);
-        let kv: Vec<(&str, f64)> = self.axes.iter().map(|(k, _)| k.as_str()).zip(p).collect();
+        let kv: Vec<(&str, f64)> = self
+            .axes
+            .iter()
+            .map(|(k, _)| k.as_str())
+            .zip(p)
+            .filter(|(k, _)| !k.starts_with(LIMIT_AXIS_PREFIX))
+            .collect();
         let mut d = apply(&self.base, &kv, &self.path)?;
         d.name = Some(format!("{}-{id}", self.base.label()));
         Ok(d)
     }
+
+    /// The dynamic model's rate limits of design `id`: the `[driveability]` section's, with the
+    /// `limits.KEY` axes of its point set (checked when the file was read). None without a
+    /// `[driveability]` section.
+    pub fn limits(&self, id: usize) -> Option<RateLimits> {
+        let d = self.driveability.as_ref()?;
+        let mut limits = d.params.limits.clone();
+        for ((key, _), x) in self.axes.iter().zip(self.point(id)) {
+            if let Some(k) = key.strip_prefix(LIMIT_AXIS_PREFIX) {
+                limits = with_limit(&limits, k, x).expect("limit axes are checked on reading");
+            }
+        }
+        Some(limits)
+    }
+
+    /// The base's value of axis `key`: a design key's ([`base_value`]), or a rate limit's, ±∞
+    /// where the base has none.
+    pub fn base_axis_value(&self, key: &str) -> Option<f64> {
+        match key.strip_prefix(LIMIT_AXIS_PREFIX) {
+            None => base_value(&self.base, key),
+            Some(k) => {
+                let limits = &self.driveability.as_ref()?.params.limits;
+                let (_, v) = limits.entries().into_iter().find(|(name, _)| *name == k)?;
+                Some(v.unwrap_or(if k.contains("_max_") {
+                    f64::INFINITY
+                } else {
+                    f64::NEG_INFINITY
+                }))
+            }
+        }
+    }
+}
+
+/// The values of a rate-limit axis `limits.KEY`: like [`axis_values`], with ∞ (−∞ for a lower
+/// limit) for "no limit", each value checked against the key (known, upper > 0, lower < 0).
+fn limit_axis_values(
+    spec: &AxisSpec,
+    key: &str,
+    driveability: Option<&Driveability>,
+) -> std::result::Result<Vec<f64>, String> {
+    let Some(d) = driveability else {
+        return Err(
+            "a rate-limit axis needs a [driveability] section (the limits act in the dynamic model)"
+                .into(),
+        );
+    };
+    let values = match spec {
+        AxisSpec::List(v) if v.iter().any(|x| x.is_infinite()) => {
+            let finite: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+            if !finite.is_empty() {
+                axis_values(&AxisSpec::List(finite))?;
+            }
+            v.clone()
+        }
+        _ => axis_values(spec)?,
+    };
+    for &x in &values {
+        with_limit(&d.params.limits, key, x).map_err(|e| e.to_string())?;
+    }
+    Ok(values)
 }
 
 fn resolve_rel(dir: &Path, c: &str) -> String {

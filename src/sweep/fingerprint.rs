@@ -44,6 +44,11 @@ impl Fingerprint {
         }
         let control = serde_json::to_string(&sweep.control).unwrap_or_default();
         inputs.insert("control".into(), hash_hex(control.as_bytes()));
+        if let Some(d) = &sweep.driveability {
+            // The base design's `[dynamic]` section with the step and limits in force.
+            let dynamic = serde_json::to_string(&d.params).unwrap_or_default();
+            inputs.insert("dynamic".into(), hash_hex(dynamic.as_bytes()));
+        }
         let perf = serde_json::to_string(perf).unwrap_or_default();
         inputs.insert("performance".into(), hash_hex(perf.as_bytes()));
         inputs.insert("hevx".into(), crate::io::provenance::label());

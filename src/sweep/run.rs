@@ -459,7 +459,17 @@ fn run_chunks(
         )?;
         tally.backend_label = label.clone();
         let perf = crate::eval::perf::performance_many(&chunk_designs, &plan.perf_params);
-        let table = chunk_table(sweep, &ids, &chunk_designs, &records, &perf);
+        let drive = match &sweep.driveability {
+            Some(d) => {
+                let limits: Vec<_> = ids
+                    .iter()
+                    .map(|&id| sweep.limits(id).expect("a sweep with driveability"))
+                    .collect();
+                d.evaluate(&chunk_designs, &limits)
+            }
+            None => Vec::new(),
+        };
+        let table = chunk_table(sweep, &ids, &chunk_designs, &records, &perf, drive);
         let meta = part_metadata(sweep, &plan.fp, o.backend, &label, shard, chunk);
         write_table_with_metadata(&table, &part_path, &meta)?;
         record_part(

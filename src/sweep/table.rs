@@ -10,7 +10,7 @@ use crate::io::trace::{ColumnData, Table};
 use crate::model::battery::battery_stored_energy_change_j;
 use crate::model::Vehicle;
 
-use super::{axis_column, base_value, Sweep};
+use super::{axis_column, Sweep};
 
 /// The EPA city/highway combination: the 55/45 harmonic mean of the UDDS and HWFET economies.
 pub fn epa_combined_mpg(udds_mpg: f64, hwfet_mpg: f64) -> f64 {
@@ -18,16 +18,18 @@ pub fn epa_combined_mpg(udds_mpg: f64, hwfet_mpg: f64) -> f64 {
 }
 
 /// A named column of a results table.
-type Column = (String, ColumnData);
+pub type Column = (String, ColumnData);
 
-/// One row per design: id, the swept keys, mass, per-cycle results, the EPA combination and
-/// the verdict.
+/// One row per design: id, the swept keys, mass, per-cycle results, the EPA combination, the
+/// performance metrics, the driveability columns `drive` (of a `[driveability]` section,
+/// [`super::driveability::Driveability::evaluate`]; none without one) and the verdict.
 pub fn chunk_table(
     sweep: &Sweep,
     ids: &[usize],
     designs: &[Design],
     records: &[EvalRecord],
     perf: &[PerfMetrics],
+    drive: Vec<Column>,
 ) -> Table {
     let r = ChunkRecords::new(designs, records, sweep.cycles.len());
     let mut cols = identity_columns(sweep, ids);
@@ -40,6 +42,7 @@ pub fn chunk_table(
     }
     cols.extend(combined_columns(sweep, &r));
     cols.extend(perf_columns(perf));
+    cols.extend(drive);
     cols.extend(verdict_columns(sweep, &r));
     Table { columns: cols }
 }
@@ -103,15 +106,14 @@ fn identity_columns(sweep: &Sweep, ids: &[usize]) -> Vec<Column> {
     let base_point: Vec<Option<f64>> = sweep
         .axes
         .iter()
-        .map(|(k, _)| base_value(&sweep.base, k))
+        .map(|(k, _)| sweep.base_axis_value(k))
         .collect();
-    let is_base = |id: usize| {
-        sweep
-            .point(id)
-            .iter()
-            .zip(&base_point)
-            .all(|(x, b)| b.is_some_and(|b| (x - b).abs() <= 1e-9 * b.abs().max(1.0)))
-    };
+    let is_base =
+        |id: usize| {
+            sweep.point(id).iter().zip(&base_point).all(|(x, b)| {
+                b.is_some_and(|b| *x == b || (x - b).abs() <= 1e-9 * b.abs().max(1.0))
+            })
+        };
     cols.push((
         "design".into(),
         ColumnData::Str(
