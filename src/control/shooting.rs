@@ -41,43 +41,58 @@ enum TieStage {
     Bisect,
 }
 
+/// Phase 2: the bracket grown upward (f > 0 so far) or downward (f < 0 so far) from `edge`,
+/// the last λ0 probed, where f was `f_edge`.
+#[derive(Debug, Clone)]
+struct Expansion {
+    up: bool,
+    step: f64,
+    edge: f64,
+    f_edge: f64,
+}
+
+/// Phase 3: Illinois false position on the bracket [lo, hi].
+#[derive(Debug, Clone)]
+struct Bracket {
+    lo: f64,
+    f_lo: f64,
+    hi: f64,
+    f_hi: f64,
+    /// The end moved last: −1 lo, 1 hi, 0 none yet.
+    side: i8,
+    /// False-position steps taken.
+    n: u32,
+    /// f as marched (not halved) at lo and hi.
+    raw: (f64, f64),
+}
+
+/// Phase 4: one band of the tie phase, λ0 held at `lambda_star`, bisecting the tie SOC on
+/// [t_lo, t_hi]; `lo` and `hi` are the bracket it started from.
+#[derive(Debug, Clone)]
+struct TieSearch {
+    lambda_star: f64,
+    band: f64,
+    t_lo: f64,
+    t_hi: f64,
+    count: u32,
+    lo: f64,
+    hi: f64,
+    stage: TieStage,
+    /// In the bands narrower than [`TIE_FIRST_BAND_KG_S`], tried once the wider ones fail.
+    narrow: bool,
+    /// f as marched at the bracket's two ends, and how many of this band's bisections in a
+    /// row have found f near one of them again (counted where f jumps by more than
+    /// [`TIE_WIDE_JUMP`]; at [`TIE_STALL_STEPS`] the band is given up).
+    ends: (f64, f64),
+    stalled: u32,
+}
+
 #[derive(Debug, Clone)]
 enum Phase {
     Start,
-    /// Growing the bracket upward (f > 0 so far) or downward (f < 0 so far).
-    Expand {
-        up: bool,
-        step: f64,
-        edge: f64,
-        f_edge: f64,
-    },
-    Illinois {
-        lo: f64,
-        f_lo: f64,
-        hi: f64,
-        f_hi: f64,
-        side: i8,
-        n: u32,
-        /// f as marched (not halved) at lo and hi.
-        raw: (f64, f64),
-    },
-    Tie {
-        lambda_star: f64,
-        band: f64,
-        t_lo: f64,
-        t_hi: f64,
-        count: u32,
-        lo: f64,
-        hi: f64,
-        stage: TieStage,
-        /// In the bands narrower than [`TIE_FIRST_BAND_KG_S`], tried once the wider ones fail.
-        narrow: bool,
-        /// f as marched at the bracket's two ends, and how many of this band's bisections in a
-        /// row have found f near one of them again (counted where f jumps by more than
-        /// [`TIE_WIDE_JUMP`]; at [`TIE_STALL_STEPS`] the band is given up).
-        ends: (f64, f64),
-        stalled: u32,
-    },
+    Expand(Expansion),
+    Illinois(Bracket),
+    Tie(TieSearch),
     Done,
 }
 
@@ -148,6 +163,195 @@ fn f_star(ends: (f64, f64)) -> f64 {
     }
 }
 
+impl Expansion {
+    /// The bracket's first step from the guess `l`, where f was `f`: f ≈ SLOPE · ln(λ0/λ0*),
+    /// so the step that would reach the root, half again. Steeper below the guess (f < 0),
+    /// where a step too long runs SOC into the window's ceiling.
+    fn first(l: f64, f: f64, scale: f64) -> Expansion {
+        let slope = if f > 0.0 { SLOPE } else { SLOPE_DOWN };
+        let step = (1.5 * f.abs() / slope).clamp(0.02, 0.5) * scale;
+        Expansion {
+            up: f > 0.0,
+            step,
+            edge: l,
+            f_edge: f,
+        }
+    }
+
+    /// The λ0 to probe next: one step beyond the edge.
+    fn next_lambda(&self) -> f64 {
+        if self.up {
+            self.edge + self.step
+        } else {
+            self.edge - self.step
+        }
+    }
+
+    /// Whether f at the probe has changed sign from the edge's: the root is bracketed.
+    fn crossed(&self, f: f64) -> bool {
+        if self.up {
+            f < 0.0
+        } else {
+            f > 0.0
+        }
+    }
+
+    /// The bracket between the edge and the probe at `l` (f there `f`) that crossed.
+    fn bracket(&self, l: f64, f: f64) -> Bracket {
+        let (lo, f_lo, hi, f_hi) = if self.up {
+            (self.edge, self.f_edge, l, f)
+        } else {
+            (l, f, self.edge, self.f_edge)
+        };
+        Bracket {
+            lo,
+            f_lo,
+            hi,
+            f_hi,
+            side: 0,
+            n: 0,
+            raw: (f_lo, f_hi),
+        }
+    }
+
+    /// The growth on from the probe at `l` (f there `f`), that did not cross: the step tripled.
+    fn grown(&self, l: f64, f: f64) -> Expansion {
+        Expansion {
+            up: self.up,
+            step: self.step * 3.0,
+            edge: l,
+            f_edge: f,
+        }
+    }
+}
+
+impl Bracket {
+    /// Whether the bracket has shrunk to a jump of f across the band: narrower than
+    /// [`JUMP_WIDTH`] relative to `scale`.
+    fn is_jump(&self, scale: f64) -> bool {
+        (self.hi - self.lo).abs() <= JUMP_WIDTH * scale
+    }
+
+    /// The end nearer the root (the smaller |f| as marched): λ* of the tie phase.
+    fn lambda_star(&self) -> f64 {
+        if self.raw.0.abs() < self.raw.1.abs() {
+            self.lo
+        } else {
+            self.hi
+        }
+    }
+
+    /// Counts a false-position step and gives its λ0: the secant's root, or the midpoint every
+    /// [`BISECT_EVERY`]th step and whenever the secant leaves the bracket.
+    fn next_lambda(&mut self) -> f64 {
+        self.n += 1;
+        let (lo, f_lo, hi, f_hi) = (self.lo, self.f_lo, self.hi, self.f_hi);
+        let secant = hi - f_hi * (hi - lo) / (f_hi - f_lo);
+        let inside = secant > lo.min(hi) && secant < lo.max(hi);
+        if inside && !self.n.is_multiple_of(BISECT_EVERY) {
+            secant
+        } else {
+            0.5 * (lo + hi)
+        }
+    }
+
+    /// Moves the end on f's side to the probe at `l` (f there `f`); where the same end moves
+    /// twice in a row, the other end's f is halved (Illinois).
+    fn narrow(&mut self, l: f64, f: f64) {
+        if f > 0.0 {
+            if self.side == -1 {
+                self.f_hi *= 0.5;
+            }
+            self.lo = l;
+            self.f_lo = f;
+            self.raw.0 = f;
+            self.side = -1;
+        } else {
+            if self.side == 1 {
+                self.f_lo *= 0.5;
+            }
+            self.hi = l;
+            self.f_hi = f;
+            self.raw.1 = f;
+            self.side = 1;
+        }
+    }
+}
+
+impl TieSearch {
+    /// Whether this band is over: its bisections spent, its tie-SOC interval closed, or its
+    /// bisections stalled at the bracket's ends ([`TIE_STALL_STEPS`]).
+    fn spent(&self) -> bool {
+        self.count >= TIE_STEPS_PER_BAND
+            || self.t_hi - self.t_lo <= 1e-9
+            || self.stalled >= TIE_STALL_STEPS
+    }
+
+    /// The probe of this band's stage: λ* with the tie SOC at `target`, at an extreme, or
+    /// halfway along [t_lo, t_hi].
+    fn probe(&self, target: f64) -> Probe {
+        let soc = match self.stage {
+            TieStage::Mid => target,
+            TieStage::Extreme(true) => self.t_lo,
+            TieStage::Extreme(false) => self.t_hi,
+            TieStage::Bisect => 0.5 * (self.t_lo + self.t_hi),
+        };
+        Probe {
+            lambda0: self.lambda_star,
+            tie: Tie {
+                soc,
+                band_kg_s: self.band,
+            },
+        }
+    }
+
+    /// Takes in f of the probe at tie SOC `t` (`target` the shooting's).
+    fn fed(&mut self, target: f64, t: f64, f: f64) {
+        let (stage, count) = match self.stage {
+            // Ties broken the other way next, all the way.
+            TieStage::Mid => (TieStage::Extreme(f > 0.0), self.count + 1),
+            TieStage::Extreme(low) => {
+                if (f > 0.0) == low {
+                    // Even ties broken all the way leave f on the same side: this band cannot
+                    // help.
+                    (TieStage::Bisect, TIE_STEPS_PER_BAND)
+                } else {
+                    // The root lies between the extreme and the target.
+                    if low {
+                        self.t_hi = target;
+                    } else {
+                        self.t_lo = target;
+                    }
+                    (TieStage::Bisect, self.count + 1)
+                }
+            }
+            TieStage::Bisect => {
+                self.bisected(t, f);
+                (TieStage::Bisect, self.count + 1)
+            }
+        };
+        self.stage = stage;
+        self.count = count;
+    }
+
+    /// Halves [t_lo, t_hi] at the bisection's tie SOC `t` by the sign of f there, and counts
+    /// whether f was found near the bracket's ends again.
+    fn bisected(&mut self, t: f64, f: f64) {
+        if f > 0.0 {
+            self.t_hi = t;
+        } else {
+            self.t_lo = t;
+        }
+        // Across a jump wider than ties share out here, bisections that keep finding f at the
+        // bracket's ends find nothing between them: the band is given up (next_probe) after
+        // TIE_STALL_STEPS of them.
+        let ends = self.ends;
+        let wide = (ends.0 - ends.1).abs() > TIE_WIDE_JUMP;
+        let again = (f - ends.0).abs() <= TIE_STALL_F || (f - ends.1).abs() <= TIE_STALL_F;
+        self.stalled = if wide && again { self.stalled + 1 } else { 0 };
+    }
+}
+
 impl Shooter {
     /// A shooting toward `target` starting from `guess` (see `pmp_lambda_guess`), with the
     /// tolerance, iteration limit and tie band of `opt`.
@@ -206,7 +410,7 @@ impl Shooter {
         } else {
             TieStage::Mid
         };
-        Phase::Tie {
+        Phase::Tie(TieSearch {
             narrow,
             lambda_star,
             band,
@@ -218,7 +422,7 @@ impl Shooter {
             stage,
             ends,
             stalled: 0,
-        }
+        })
     }
 
     /// The next probe to evaluate, or None when the shooting is over (see [`Shooter::shot`]).
@@ -229,101 +433,61 @@ impl Shooter {
         if let Some(p) = self.pending {
             return Some(p);
         }
-        let probe = match self.phase.clone() {
-            Phase::Start => self.plain(self.guess),
-            Phase::Expand { up, step, edge, .. } => {
-                self.plain(if up { edge + step } else { edge - step })
-            }
-            Phase::Illinois {
-                lo,
-                f_lo,
-                hi,
-                f_hi,
-                n,
-                side,
-                raw,
-            } => {
-                if self.iterations >= self.max_iterations {
-                    self.finish_bracket(lo, hi);
-                    return None;
-                }
-                if (hi - lo).abs() <= JUMP_WIDTH * self.scale {
-                    let lambda_star = if raw.0.abs() < raw.1.abs() { lo } else { hi };
-                    let band = self.tie_band.max(TIE_FIRST_BAND_KG_S);
-                    self.phase = self.tie_band_start(lambda_star, band, (lo, hi), false, raw);
-                    return self.next_probe();
-                }
-                let n = n + 1;
-                self.phase = Phase::Illinois {
-                    lo,
-                    f_lo,
-                    hi,
-                    f_hi,
-                    side,
-                    n,
-                    raw,
-                };
-                let secant = hi - f_hi * (hi - lo) / (f_hi - f_lo);
-                let inside = secant > lo.min(hi) && secant < lo.max(hi);
-                let l = if inside && !n.is_multiple_of(BISECT_EVERY) {
-                    secant
-                } else {
-                    0.5 * (lo + hi)
-                };
-                self.plain(l)
-            }
-            Phase::Tie {
-                lambda_star,
-                band,
-                t_lo,
-                t_hi,
-                count,
-                lo,
-                hi,
-                stage,
-                narrow,
-                ends,
-                stalled,
-            } => {
-                // The wide bands, then (from the plain band) the narrow ones.
-                let plain = self.tie_band.max(1e-12);
-                let wide_done = band > MAX_TIE_BAND_KG_S * (1.0 + 1e-9);
-                let narrow_done = narrow && band >= TIE_FIRST_BAND_KG_S * (1.0 - 1e-9);
-                let no_narrow = plain >= TIE_FIRST_BAND_KG_S * (1.0 - 1e-9);
-                if self.iterations >= self.max_iterations || narrow_done || (wide_done && no_narrow)
-                {
-                    self.finish_tie(lo, hi, lambda_star);
-                    return None;
-                }
-                if wide_done {
-                    self.phase = self.tie_band_start(lambda_star, plain, (lo, hi), true, ends);
-                    return self.next_probe();
-                }
-                if count >= TIE_STEPS_PER_BAND || t_hi - t_lo <= 1e-9 || stalled >= TIE_STALL_STEPS
-                {
-                    let next =
-                        self.tie_band_start(lambda_star, band * 10.0, (lo, hi), narrow, ends);
-                    self.phase = next;
-                    return self.next_probe();
-                }
-                let soc = match stage {
-                    TieStage::Mid => self.target,
-                    TieStage::Extreme(true) => t_lo,
-                    TieStage::Extreme(false) => t_hi,
-                    TieStage::Bisect => 0.5 * (t_lo + t_hi),
-                };
-                Probe {
-                    lambda0: lambda_star,
-                    tie: Tie {
-                        soc,
-                        band_kg_s: band,
-                    },
-                }
-            }
-            Phase::Done => return None,
-        };
+        match self.phase.clone() {
+            Phase::Start => self.propose(self.plain(self.guess)),
+            Phase::Expand(e) => self.propose(self.plain(e.next_lambda())),
+            Phase::Illinois(b) => self.next_in_bracket(b),
+            Phase::Tie(s) => self.next_in_tie(s),
+            Phase::Done => None,
+        }
+    }
+
+    /// Holds `probe` as the pending one and returns it.
+    fn propose(&mut self, probe: Probe) -> Option<Probe> {
         self.pending = Some(probe);
         Some(probe)
+    }
+
+    /// The next false-position probe on `b`; or, once the bracket has shrunk to a jump, the tie
+    /// phase's first; or None where the iterations are spent.
+    fn next_in_bracket(&mut self, mut b: Bracket) -> Option<Probe> {
+        if self.iterations >= self.max_iterations {
+            self.finish_bracket(b.lo, b.hi);
+            return None;
+        }
+        if b.is_jump(self.scale) {
+            let band = self.tie_band.max(TIE_FIRST_BAND_KG_S);
+            self.phase = self.tie_band_start(b.lambda_star(), band, (b.lo, b.hi), false, b.raw);
+            return self.next_probe();
+        }
+        let l = b.next_lambda();
+        self.phase = Phase::Illinois(b);
+        self.propose(self.plain(l))
+    }
+
+    /// The next probe of the tie band `s`; or the next band's first, once `s` is over; or None
+    /// where the bands or the iterations are spent.
+    fn next_in_tie(&mut self, s: TieSearch) -> Option<Probe> {
+        // The wide bands, then (from the plain band) the narrow ones.
+        let plain = self.tie_band.max(1e-12);
+        let wide_done = s.band > MAX_TIE_BAND_KG_S * (1.0 + 1e-9);
+        let narrow_done = s.narrow && s.band >= TIE_FIRST_BAND_KG_S * (1.0 - 1e-9);
+        let no_narrow = plain >= TIE_FIRST_BAND_KG_S * (1.0 - 1e-9);
+        if self.iterations >= self.max_iterations || narrow_done || (wide_done && no_narrow) {
+            self.finish_tie(s.lo, s.hi, s.lambda_star);
+            return None;
+        }
+        if wide_done {
+            self.phase = self.tie_band_start(s.lambda_star, plain, (s.lo, s.hi), true, s.ends);
+            return self.next_probe();
+        }
+        if s.spent() {
+            let next =
+                self.tie_band_start(s.lambda_star, s.band * 10.0, (s.lo, s.hi), s.narrow, s.ends);
+            self.phase = next;
+            return self.next_probe();
+        }
+        self.propose(s.probe(self.target))
     }
 
     /// Feeds the outcome of the probe last returned by [`Shooter::next_probe`].
@@ -334,7 +498,30 @@ impl Shooter {
         self.iterations += 1;
         self.evaluations += m.evaluations;
         let f = m.soc_final - self.target;
-        let in_tie = matches!(self.phase, Phase::Tie { .. });
+        self.keep_closest(p, m, f);
+        if self.settled(p, m, f) {
+            return;
+        }
+        let l = p.lambda0;
+        match self.phase.clone() {
+            Phase::Start => self.phase = Phase::Expand(Expansion::first(l, f, self.scale)),
+            Phase::Expand(e) => self.expanded(e, l, f),
+            Phase::Illinois(mut b) => {
+                b.narrow(l, f);
+                self.phase = Phase::Illinois(b);
+            }
+            Phase::Tie(mut s) => {
+                s.fed(self.target, p.tie.soc, f);
+                self.phase = Phase::Tie(s);
+            }
+            Phase::Done => {}
+        }
+    }
+
+    /// Keeps the probe `p` (f there `f`) where it is the closest to the target so far: among
+    /// the tie phase's probes (`closest_tie`) or among the others (`best`).
+    fn keep_closest(&mut self, p: Probe, m: March, f: f64) {
+        let in_tie = matches!(self.phase, Phase::Tie(_));
         let slot = if in_tie {
             &mut self.closest_tie
         } else {
@@ -346,171 +533,47 @@ impl Shooter {
         {
             *slot = Some((p, m));
         }
+    }
+
+    /// Ends the shooting where the probe `p` settles it: no admissible control, or f within the
+    /// tolerance. Returns whether it ended.
+    fn settled(&mut self, p: Probe, m: March, f: f64) -> bool {
         if let Some(k) = m.stuck_at {
             let reason = format!("no admissible control at step {k} (battery voltage limit)");
             self.done(p, m, false, Some(reason));
-            return;
+            return true;
         }
         if f.abs() <= self.tol {
             self.done(p, m, true, None);
-            return;
+            return true;
         }
-        let l = p.lambda0;
-        match self.phase.clone() {
-            Phase::Start => {
-                // f ≈ SLOPE · ln(λ0/λ0*): the step that would reach the root, half again.
-                // Steeper below the guess (f < 0), where a step too long runs SOC into the
-                // window's ceiling.
-                let slope = if f > 0.0 { SLOPE } else { SLOPE_DOWN };
-                let step = (1.5 * f.abs() / slope).clamp(0.02, 0.5) * self.scale;
-                self.phase = Phase::Expand {
-                    up: f > 0.0,
-                    step,
-                    edge: l,
-                    f_edge: f,
-                };
-            }
-            Phase::Expand {
-                up,
-                step,
-                edge,
-                f_edge,
-            } => {
-                let crossed = if up { f < 0.0 } else { f > 0.0 };
-                if crossed {
-                    let (lo, f_lo, hi, f_hi) = if up {
-                        (edge, f_edge, l, f)
-                    } else {
-                        (l, f, edge, f_edge)
-                    };
-                    self.phase = Phase::Illinois {
-                        lo,
-                        f_lo,
-                        hi,
-                        f_hi,
-                        side: 0,
-                        n: 0,
-                        raw: (f_lo, f_hi),
-                    };
-                } else if (l - self.guess).abs() > 64.0 * self.scale
-                    || self.iterations >= self.max_iterations
-                {
-                    let reason = if up {
-                        format!("cannot be made charge-sustaining: SOC(t_f) − SOC(0) stays at +{f:.4} or more even at λ0 = {l:.4} kg (the battery is barely used)")
-                    } else {
-                        format!("cannot be made charge-sustaining: SOC(t_f) − SOC(0) stays at {f:.4} or less even at λ0 = {l:.4} kg (the engine and ISA cannot recharge the battery on this cycle)")
-                    };
-                    let (bp, bm) = self.best.expect("a probe was fed");
-                    self.done(bp, bm, false, Some(reason));
-                } else {
-                    self.phase = Phase::Expand {
-                        up,
-                        step: step * 3.0,
-                        edge: l,
-                        f_edge: f,
-                    };
-                }
-            }
-            Phase::Illinois {
-                mut lo,
-                mut f_lo,
-                mut hi,
-                mut f_hi,
-                mut side,
-                n,
-                mut raw,
-            } => {
-                if f > 0.0 {
-                    if side == -1 {
-                        f_hi *= 0.5;
-                    }
-                    lo = l;
-                    f_lo = f;
-                    raw.0 = f;
-                    side = -1;
-                } else {
-                    if side == 1 {
-                        f_lo *= 0.5;
-                    }
-                    hi = l;
-                    f_hi = f;
-                    raw.1 = f;
-                    side = 1;
-                }
-                self.phase = Phase::Illinois {
-                    lo,
-                    f_lo,
-                    hi,
-                    f_hi,
-                    side,
-                    n,
-                    raw,
-                };
-            }
-            Phase::Tie {
-                lambda_star,
-                band,
-                mut t_lo,
-                mut t_hi,
-                count,
-                lo,
-                hi,
-                stage,
-                narrow,
-                ends,
-                mut stalled,
-            } => {
-                let t = p.tie.soc;
-                let (stage, count) = match stage {
-                    // Ties broken the other way next, all the way.
-                    TieStage::Mid => (TieStage::Extreme(f > 0.0), count + 1),
-                    TieStage::Extreme(low) => {
-                        if (f > 0.0) == low {
-                            // Even ties broken all the way leave f on the same side: this
-                            // band cannot help.
-                            (TieStage::Bisect, TIE_STEPS_PER_BAND)
-                        } else {
-                            // The root lies between the extreme and the target.
-                            if low {
-                                t_hi = self.target;
-                            } else {
-                                t_lo = self.target;
-                            }
-                            (TieStage::Bisect, count + 1)
-                        }
-                    }
-                    TieStage::Bisect => {
-                        if f > 0.0 {
-                            t_hi = t;
-                        } else {
-                            t_lo = t;
-                        }
-                        // Across a jump wider than ties share out here, bisections that keep
-                        // finding f at the bracket's ends find nothing between them: the band
-                        // is given up (next_probe) after TIE_STALL_STEPS of them.
-                        let wide = (ends.0 - ends.1).abs() > TIE_WIDE_JUMP;
-                        let again =
-                            (f - ends.0).abs() <= TIE_STALL_F || (f - ends.1).abs() <= TIE_STALL_F;
-                        stalled = if wide && again { stalled + 1 } else { 0 };
-                        (TieStage::Bisect, count + 1)
-                    }
-                };
-                self.phase = Phase::Tie {
-                    lambda_star,
-                    band,
-                    t_lo,
-                    t_hi,
-                    count,
-                    lo,
-                    hi,
-                    stage,
-                    narrow,
-                    ends,
-                    stalled,
-                };
-            }
-            Phase::Done => {}
+        false
+    }
+
+    /// Takes in the expansion's probe at `l` (f there `f`): the bracket found, or given up
+    /// (too far from the guess, or the iterations spent), or grown on.
+    fn expanded(&mut self, e: Expansion, l: f64, f: f64) {
+        if e.crossed(f) {
+            self.phase = Phase::Illinois(e.bracket(l, f));
+        } else if (l - self.guess).abs() > 64.0 * self.scale
+            || self.iterations >= self.max_iterations
+        {
+            self.finish_unbracketed(e.up, l, f);
+        } else {
+            self.phase = Phase::Expand(e.grown(l, f));
         }
+    }
+
+    /// Ends the shooting without a bracket: f kept its sign (`up`: above the target) out to
+    /// the probe at `l` (f there `f`).
+    fn finish_unbracketed(&mut self, up: bool, l: f64, f: f64) {
+        let reason = if up {
+            format!("cannot be made charge-sustaining: SOC(t_f) − SOC(0) stays at +{f:.4} or more even at λ0 = {l:.4} kg (the battery is barely used)")
+        } else {
+            format!("cannot be made charge-sustaining: SOC(t_f) − SOC(0) stays at {f:.4} or less even at λ0 = {l:.4} kg (the engine and ISA cannot recharge the battery on this cycle)")
+        };
+        let (bp, bm) = self.best.expect("a probe was fed");
+        self.done(bp, bm, false, Some(reason));
     }
 
     fn done(&mut self, p: Probe, m: March, converged: bool, reason: Option<String>) {
