@@ -16,11 +16,12 @@ pub mod simulation;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::error::{HevxError, Result};
+use crate::error::{usage, HevxError, Result};
 use crate::io::trace::atomic_write;
 
 /// The font family every text element uses (registered from the embedded DejaVu Sans).
@@ -70,10 +71,13 @@ impl Format {
         {
             Some("svg") => Ok(Format::Svg),
             Some("png") => Ok(Format::Png),
-            _ => Err(HevxError::Invalid(format!(
-                "{flag} {}: unknown plot format (use a .svg or .png file name)",
-                path.display()
-            ))),
+            _ => Err(usage(
+                flag,
+                format!(
+                    "{}: unknown plot format (use a .svg or .png file name)",
+                    path.display()
+                ),
+            )),
         }
     }
 }
@@ -82,11 +86,14 @@ impl Format {
 /// after writing its other outputs. The error names `flag` and the folder.
 pub fn check_folder(path: &Path, flag: &str) -> Result<()> {
     match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() && !p.is_dir() => Err(HevxError::Invalid(format!(
-            "{flag} {}: the folder {} does not exist",
-            path.display(),
-            p.display()
-        ))),
+        Some(p) if !p.as_os_str().is_empty() && !p.is_dir() => Err(usage(
+            flag,
+            format!(
+                "{}: the folder {} does not exist",
+                path.display(),
+                p.display()
+            ),
+        )),
         _ => Ok(()),
     }
 }
@@ -272,7 +279,7 @@ impl Figure {
 }
 
 fn plot_err(e: impl std::fmt::Display) -> HevxError {
-    HevxError::Invalid(format!("drawing the plot: {e}"))
+    HevxError::Plot(e.to_string())
 }
 
 /// Smallest and largest finite value.
@@ -342,14 +349,43 @@ fn legend_corner(points: &[(f64, f64)], x: (f64, f64), y: (f64, f64)) -> SeriesL
     .unwrap_or(SeriesLabelPosition::UpperRight)
 }
 
+/// The cartesian chart a panel is drawn on, f64 data coordinates on both axes.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Draws one panel: its axes and grid, its layers in order, and a legend where a layer is named.
 fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<()> {
     let all: Vec<(f64, f64)> = p.layers.iter().flat_map(|l| l.points()).collect();
-    let (x0, x1) = p
+    let (x, y) = panel_ranges(p, &all);
+    let mut chart = draw_axes(area, p, x, y)?;
+    let mut named = false;
+    for layer in &p.layers {
+        named |= draw_layer(&mut chart, layer, x, y)?;
+    }
+    if named {
+        draw_legend(&mut chart, &all, x, y)?;
+    }
+    Ok(())
+}
+
+/// The panel's x and y ranges: the fixed ones, else the padded span of all the layers' points.
+fn panel_ranges(p: &Panel, all: &[(f64, f64)]) -> ((f64, f64), (f64, f64)) {
+    let x = p
         .x_range
         .unwrap_or_else(|| padded_span(all.iter().map(|q| q.0)));
-    let (y0, y1) = p
+    let y = p
         .y_range
         .unwrap_or_else(|| padded_span(all.iter().map(|q| q.1)));
+    (x, y)
+}
+
+/// The chart on `area` over the ranges `x` × `y`, with the panel's title, axis labels, ticks
+/// and grid drawn.
+fn draw_axes<'a, DB: DrawingBackend + 'a>(
+    area: &DrawingArea<DB, Shift>,
+    p: &Panel,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<Chart<'a, DB>> {
     let mut chart = ChartBuilder::on(area)
         .caption(&p.title, (FONT, 21))
         .margin(10)
@@ -373,132 +409,158 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         .light_line_style(RGBColor(0xf2, 0xf2, 0xf2))
         .draw()
         .map_err(plot_err)?;
+    Ok(chart)
+}
 
-    let mut named = false;
-    for layer in &p.layers {
-        match layer {
-            Layer::Line {
-                name,
-                points,
-                color,
-                width,
-            } => {
-                let style = color.stroke_width(*width);
-                // Non-finite points split the line into runs.
-                let runs = points
-                    .split(|q| !(q.0.is_finite() && q.1.is_finite()))
-                    .filter(|r| !r.is_empty())
-                    .map(|r| PathElement::new(r.to_vec(), style));
-                let ann = chart.draw_series(runs).map_err(plot_err)?;
-                if let Some(n) = name {
-                    named = true;
-                    ann.label(n.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-                }
+/// Draws one layer on the chart (ranges `x` × `y`); returns whether it gave the legend an entry.
+fn draw_layer<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    layer: &Layer,
+    x: (f64, f64),
+    y: (f64, f64),
+) -> Result<bool> {
+    match layer {
+        Layer::Line {
+            name,
+            points,
+            color,
+            width,
+        } => {
+            let style = color.stroke_width(*width);
+            // Non-finite points split the line into runs.
+            let runs = points
+                .split(|q| !(q.0.is_finite() && q.1.is_finite()))
+                .filter(|r| !r.is_empty())
+                .map(|r| PathElement::new(r.to_vec(), style));
+            let ann = chart.draw_series(runs).map_err(plot_err)?;
+            if let Some(n) = name {
+                ann.label(n.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
             }
-            Layer::Dots {
-                name,
-                points,
-                color,
-                radius,
-                opacity,
-            } => {
-                let style = color.mix(*opacity).filled();
-                let r = *radius as i32;
-                let ann = chart
-                    .draw_series(
-                        points
-                            .iter()
-                            .filter(|q| q.0.is_finite() && q.1.is_finite())
-                            .map(|&q| Circle::new(q, r, style)),
-                    )
-                    .map_err(plot_err)?;
-                if let Some(n) = name {
-                    named = true;
-                    ann.label(n.as_str())
-                        .legend(move |(x, y)| Circle::new((x + 10, y), r.max(3), style));
-                }
+            Ok(name.is_some())
+        }
+        Layer::Dots {
+            name,
+            points,
+            color,
+            radius,
+            opacity,
+        } => {
+            let style = color.mix(*opacity).filled();
+            let r = *radius as i32;
+            let ann = chart
+                .draw_series(
+                    points
+                        .iter()
+                        .filter(|q| q.0.is_finite() && q.1.is_finite())
+                        .map(|&q| Circle::new(q, r, style)),
+                )
+                .map_err(plot_err)?;
+            if let Some(n) = name {
+                ann.label(n.as_str())
+                    .legend(move |(x, y)| Circle::new((x + 10, y), r.max(3), style));
             }
-            Layer::Segments {
-                name,
-                segments,
-                color,
-                width,
-            } => {
-                let style = color.stroke_width(*width);
-                let ann = chart
-                    .draw_series(
-                        segments
-                            .iter()
-                            .map(|s| PathElement::new(vec![s[0], s[1]], style)),
-                    )
-                    .map_err(plot_err)?;
-                if let Some(n) = name {
-                    named = true;
-                    ann.label(n.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-                }
+            Ok(name.is_some())
+        }
+        Layer::Segments {
+            name,
+            segments,
+            color,
+            width,
+        } => {
+            let style = color.stroke_width(*width);
+            let ann = chart
+                .draw_series(
+                    segments
+                        .iter()
+                        .map(|s| PathElement::new(vec![s[0], s[1]], style)),
+                )
+                .map_err(plot_err)?;
+            if let Some(n) = name {
+                ann.label(n.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
             }
-            Layer::Marker {
-                point,
-                label,
-                color,
-            } => {
-                if !(point.0.is_finite() && point.1.is_finite()) {
-                    continue;
-                }
-                let (px, py) = chart.backend_coord(point);
-                let ((ax0, ay0), (ax1, ay1)) = (
-                    chart.backend_coord(&(x0, y1)),
-                    chart.backend_coord(&(x1, y0)),
-                );
-                // Right of the marker unless it is in the right half; above unless near the top.
-                let right = px < (ax0 + ax1) / 2;
-                let above = py > ay0 + (ay1 - ay0) / 5;
-                let (dx, h) = if right {
-                    (10, HPos::Left)
-                } else {
-                    (-10, HPos::Right)
-                };
-                let (dy, v) = if above {
-                    (-8, VPos::Bottom)
-                } else {
-                    (8, VPos::Top)
-                };
-                let text_style = (FONT, 17)
-                    .into_font()
-                    .style(FontStyle::Bold)
-                    .color(&BLACK)
-                    .pos(Pos::new(h, v));
-                let marker = EmptyElement::at(*point)
-                    + Circle::new((0, 0), 6, color.filled())
-                    + Circle::new((0, 0), 6, BLACK.stroke_width(2))
-                    + Text::new(label.clone(), (dx, dy), text_style);
-                chart.plotting_area().draw(&marker).map_err(plot_err)?;
-            }
-            Layer::Text { at, text, color } => {
-                let style = (FONT, 15)
-                    .into_font()
-                    .color(color)
-                    .pos(Pos::new(HPos::Center, VPos::Center));
-                chart
-                    .plotting_area()
-                    .draw(&Text::new(text.clone(), *at, style))
-                    .map_err(plot_err)?;
-            }
+            Ok(name.is_some())
+        }
+        Layer::Marker {
+            point,
+            label,
+            color,
+        } => draw_marker(chart, *point, label, color, x, y).map(|()| false),
+        Layer::Text { at, text, color } => {
+            let style = (FONT, 15)
+                .into_font()
+                .color(color)
+                .pos(Pos::new(HPos::Center, VPos::Center));
+            chart
+                .plotting_area()
+                .draw(&Text::new(text.clone(), *at, style))
+                .map_err(plot_err)?;
+            Ok(false)
         }
     }
-    if named {
-        chart
-            .configure_series_labels()
-            .position(legend_corner(&all, (x0, x1), (y0, y1)))
-            .margin(12)
-            .label_font((FONT, 16))
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(0x99, 0x99, 0x99))
-            .draw()
-            .map_err(plot_err)?;
+}
+
+/// Draws a [`Layer::Marker`] at `point` (skipped where it is not finite), its label on the side
+/// that keeps it inside the plot area `x` × `y`.
+fn draw_marker<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    point: (f64, f64),
+    label: &str,
+    color: &RGBColor,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<()> {
+    if !(point.0.is_finite() && point.1.is_finite()) {
+        return Ok(());
     }
+    let (px, py) = chart.backend_coord(&point);
+    let ((ax0, ay0), (ax1, ay1)) = (
+        chart.backend_coord(&(x0, y1)),
+        chart.backend_coord(&(x1, y0)),
+    );
+    // Right of the marker unless it is in the right half; above unless near the top.
+    let right = px < (ax0 + ax1) / 2;
+    let above = py > ay0 + (ay1 - ay0) / 5;
+    let (dx, h) = if right {
+        (10, HPos::Left)
+    } else {
+        (-10, HPos::Right)
+    };
+    let (dy, v) = if above {
+        (-8, VPos::Bottom)
+    } else {
+        (8, VPos::Top)
+    };
+    let text_style = (FONT, 17)
+        .into_font()
+        .style(FontStyle::Bold)
+        .color(&BLACK)
+        .pos(Pos::new(h, v));
+    let marker = EmptyElement::at(point)
+        + Circle::new((0, 0), 6, color.filled())
+        + Circle::new((0, 0), 6, BLACK.stroke_width(2))
+        + Text::new(label.to_string(), (dx, dy), text_style);
+    chart.plotting_area().draw(&marker).map_err(plot_err)?;
+    Ok(())
+}
+
+/// Draws the legend of the named layers in the corner with the fewest of the points `all`.
+fn draw_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    all: &[(f64, f64)],
+    x: (f64, f64),
+    y: (f64, f64),
+) -> Result<()> {
+    chart
+        .configure_series_labels()
+        .position(legend_corner(all, x, y))
+        .margin(12)
+        .label_font((FONT, 16))
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(0x99, 0x99, 0x99))
+        .draw()
+        .map_err(plot_err)?;
     Ok(())
 }
 
