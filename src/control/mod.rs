@@ -244,8 +244,8 @@ impl OptimalParams {
     /// Rejects settings no solver can use, and grids beyond the caps above (their work and
     /// memory grow with them), naming the setting and its value.
     pub fn validate(&self) -> Result<()> {
-        // Named as the `[control]` key of a sweep file and, where there is one, as the
-        // command-line flag.
+        // Named as the `[control]` key of a sweep file and, where there is one, with the
+        // command-line flag after the reason.
         let bad = |k: &str, v: f64, why: &str| {
             let flagged = [
                 "ratios",
@@ -255,15 +255,16 @@ impl OptimalParams {
                 "window_s",
                 "window_step_s",
             ];
-            let name = if flagged.contains(&k) {
-                format!("--{} (`{k}`)", k.replace('_', "-"))
+            let message = if flagged.contains(&k) {
+                format!("{why} (flag --{})", k.replace('_', "-"))
             } else {
-                format!("`{k}`")
+                why.to_string()
             };
-            Err(HevxError::Invalid(format!(
-                "{name} = {}: {why}",
-                crate::check::show(v)
-            )))
+            Err(HevxError::Parameter {
+                key: k.to_string(),
+                value: crate::check::show(v),
+                message,
+            })
         };
         if self.ratios < 1 {
             return bad("ratios", self.ratios.into(), "must be at least 1");
