@@ -5,7 +5,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::control::ControllerKind;
-use crate::error::Result;
+use crate::error::{Context, Result};
 use crate::eval::cpu::EvalRecord;
 use crate::io::trace::{atomic_write, write_csv, Table};
 
@@ -169,7 +169,7 @@ pub fn write_pairs(path: &Path, gpu: &[EvalRecord], cpu: &[EvalRecord]) -> Resul
     ]);
     let mut df = table
         .to_dataframe()
-        .map_err(|e| crate::error::HevxError::Invalid(format!("{}: {e}", path.display())))?;
+        .with_context(|| path.display().to_string())?;
     atomic_write(path, |f| write_csv(&mut df, f))
 }
 

@@ -11,7 +11,7 @@ use crate::io::trace::atomic_write;
 use crate::analysis::pareto::sql::{check_filter_syntax, parse_objectives};
 use crate::analysis::pareto::{
     baseline_row, default_output, front_figure, labels, objective_values, pareto_ranks_counted,
-    polars_err, read_parquet, RANK_COLUMN,
+    read_parquet, RANK_COLUMN,
 };
 use crate::analysis::pareto::{Objective, RowCounts};
 use crate::error::{file_error, usage, Result};
@@ -229,10 +229,7 @@ impl<'a> FrontReport<'a> {
         base_label: Option<String>,
         base_rank: Option<u32>,
     ) -> Result<FrontReport<'a>> {
-        let rank = ranked
-            .column(RANK_COLUMN)
-            .and_then(|c| c.u32().cloned())
-            .map_err(polars_err)?;
+        let rank = ranked.column(RANK_COLUMN).and_then(|c| c.u32().cloned())?;
         let fronts = rank.max().unwrap_or(0);
         let on_front: Vec<usize> = rank
             .iter()

@@ -53,10 +53,6 @@ type Result<T, E = HevxError> = std::result::Result<T, E>;
 /// The name of the column that holds the front number.
 pub const RANK_COLUMN: &str = "rank";
 
-pub(crate) fn polars_err(e: PolarsError) -> HevxError {
-    HevxError::Invalid(format!("polars: {e}"))
-}
-
 fn available(schema: &Schema) -> String {
     schema
         .iter_names()
@@ -92,10 +88,9 @@ pub(crate) fn objective_values(df: &DataFrame, o: &Objective) -> Result<Vec<Opti
         .clone()
         .lazy()
         .select([e.alias("__hevx_value")])
-        .collect()
-        .map_err(polars_err)?;
-    let c = out.column("__hevx_value").map_err(polars_err)?;
-    Ok(c.f64().map_err(polars_err)?.iter().collect())
+        .collect()?;
+    let c = out.column("__hevx_value")?;
+    Ok(c.f64()?.iter().collect())
 }
 
 /// A display label per row: the `design` column, else `design <design_id>`, else `row <i>`.
@@ -103,13 +98,13 @@ pub(crate) fn labels(df: &DataFrame) -> Result<Vec<String>> {
     let n = df.height();
     if let Ok(c) = df.column("design") {
         if let Ok(s) = c.cast(&DataType::String) {
-            let s = s.str().map_err(polars_err)?.clone();
+            let s = s.str()?.clone();
             return Ok(s.iter().map(|v| v.unwrap_or("?").to_string()).collect());
         }
     }
     if let Ok(c) = df.column("design_id") {
         if let Ok(s) = c.cast(&DataType::Int64) {
-            let s = s.i64().map_err(polars_err)?.clone();
+            let s = s.i64()?.clone();
             return Ok(s
                 .iter()
                 .map(|v| v.map_or("design ?".into(), |v| format!("design {v}")))

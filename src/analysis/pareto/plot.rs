@@ -2,11 +2,11 @@
 
 use polars::prelude::*;
 
-use crate::error::HevxError;
+use crate::error::usage;
 use crate::io::plot::{Figure, Layer, Panel, GREY, PALETTE};
 
 use super::sql::{Objective, Sense};
-use super::{objective_values, polars_err, Result, RANK_COLUMN};
+use super::{objective_values, Result, RANK_COLUMN};
 
 /// Size of the Pareto plot, px.
 pub const WIDTH: u32 = 900;
@@ -21,16 +21,16 @@ pub fn front_figure(
     baseline: Option<(f64, f64, String)>,
 ) -> Result<Figure> {
     if objectives.len() < 2 {
-        return Err(HevxError::Invalid(
-            "a Pareto plot needs at least two objectives".into(),
+        return Err(usage(
+            "--objectives",
+            "a Pareto plot needs at least two objectives",
         ));
     }
     let xs = objective_values(ranked, &objectives[0])?;
     let ys = objective_values(ranked, &objectives[1])?;
     let rank: Vec<u32> = ranked
         .column(RANK_COLUMN)
-        .and_then(|c| c.u32().cloned())
-        .map_err(polars_err)?
+        .and_then(|c| c.u32().cloned())?
         .into_no_null_iter()
         .collect();
     let pts: Vec<(f64, f64)> = xs

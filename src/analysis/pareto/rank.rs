@@ -2,10 +2,10 @@
 
 use polars::prelude::*;
 
-use crate::error::HevxError;
+use crate::error::{usage, HevxError};
 
 use super::sql::{filter_expr, objective_expr, Objective, Sense};
-use super::{polars_err, Result, RANK_COLUMN};
+use super::{Result, RANK_COLUMN};
 
 /// Prefix of the temporary columns that hold the normalised objectives.
 const TMP_PREFIX: &str = "__hevx_pareto_obj_";
@@ -133,7 +133,7 @@ pub fn pareto_ranks_counted(
 ) -> Result<(DataFrame, RowCounts)> {
     let schema = df.schema().clone();
     if objectives.is_empty() {
-        return Err(HevxError::Invalid("pareto: no objectives given".into()));
+        return Err(usage("--objectives", "no objectives given"));
     }
     let objective_exprs: Vec<Expr> = objectives
         .iter()
@@ -149,9 +149,10 @@ pub fn pareto_ranks_counted(
     match schema.get("feasible") {
         Some(DataType::Boolean) => lf = lf.filter(col("feasible").fill_null(lit(false))),
         Some(dt) => {
-            return Err(HevxError::Invalid(format!(
-                "column `feasible` is {dt}, expected boolean"
-            )))
+            return Err(HevxError::Expression {
+                what: "column `feasible`".into(),
+                message: format!("{dt}, expected boolean"),
+            })
         }
         None => {}
     }
@@ -181,22 +182,15 @@ pub fn pareto_ranks_counted(
             .alias(t.as_str())
         })
         .collect();
-    let mut rows = lf
-        .filter(complete)
-        .with_columns(normalised)
-        .collect()
-        .map_err(polars_err)?;
+    let mut rows = lf.filter(complete).with_columns(normalised).collect()?;
     counts.ranked = rows.height();
-    counts.feasible = feasible.collect().map_err(polars_err)?.height();
-    counts.filtered = filtered.collect().map_err(polars_err)?.height();
+    counts.feasible = feasible.collect()?.height();
+    counts.filtered = filtered.collect()?.height();
 
     let k = objectives.len();
     let mut points = vec![0.0; rows.height() * k];
     for (j, t) in tmp.iter().enumerate() {
-        let ca = rows
-            .column(t)
-            .and_then(|c| c.f64().cloned())
-            .map_err(polars_err)?;
+        let ca = rows.column(t).and_then(|c| c.f64().cloned())?;
         for (i, x) in ca.into_no_null_iter().enumerate() {
             points[i * k + j] = x;
         }
@@ -207,10 +201,9 @@ pub fn pareto_ranks_counted(
         non_dominated_ranks(&points, k)
     };
     if schema.contains(RANK_COLUMN) {
-        rows = rows.drop(RANK_COLUMN).map_err(polars_err)?;
+        rows = rows.drop(RANK_COLUMN)?;
     }
-    rows.with_column(Column::new(RANK_COLUMN.into(), ranks))
-        .map_err(polars_err)?;
+    rows.with_column(Column::new(RANK_COLUMN.into(), ranks))?;
     let mut keep: Vec<Expr> = schema
         .iter_names()
         .filter(|n| n.as_str() != RANK_COLUMN)
@@ -223,8 +216,7 @@ pub fn pareto_ranks_counted(
         .lazy()
         .sort_by_exprs(by, SortMultipleOptions::default().with_maintain_order(true))
         .select(keep)
-        .collect()
-        .map_err(polars_err)?;
+        .collect()?;
     Ok((out, counts))
 }
 

@@ -67,10 +67,9 @@ fn split_top_level(s: &str) -> Vec<&str> {
 /// sense is case-insensitive; a comma inside parentheses belongs to the expression). Errors name
 /// the bad token; an objective may appear only once.
 pub fn parse_objectives(s: &str) -> Result<Vec<Objective>> {
-    let bad = |msg: String| {
-        HevxError::Invalid(format!(
-            "--objectives `{s}`: {msg} (expected `max:EXPR` or `min:EXPR`, comma-separated)"
-        ))
+    let bad = |msg: String| HevxError::Expression {
+        what: format!("--objectives `{s}`"),
+        message: format!("{msg} (expected `max:EXPR` or `min:EXPR`, comma-separated)"),
     };
     if s.trim().is_empty() {
         return Err(bad("no objectives".into()));
@@ -132,7 +131,10 @@ fn readable(message: &str) -> String {
 /// Translates one SQL expression. A syntax error names what the parser expected and found, and
 /// where. `what` is the flag and its text, for messages.
 fn translate(text: &str, what: &str) -> Result<Expr> {
-    let err = |msg: String| HevxError::Invalid(format!("{what}: {msg}"));
+    let err = |message: String| HevxError::Expression {
+        what: what.to_string(),
+        message,
+    };
     if text.trim().is_empty() {
         return Err(err("empty expression".into()));
     }
@@ -183,10 +185,13 @@ fn check_columns(e: &Expr, schema: &Schema, what: &str) -> Result<()> {
                 .find(|n| n.starts_with(prefix.as_str()))
                 .map(|n| format!("; a name with a dot is quoted in SQL: \"{n}\""))
                 .unwrap_or_default();
-            return Err(HevxError::Invalid(format!(
-                "{what}: unknown column `{name}` (available: {}){hint}",
-                available(schema)
-            )));
+            return Err(HevxError::Expression {
+                what: what.to_string(),
+                message: format!(
+                    "unknown column `{name}` (available: {}){hint}",
+                    available(schema)
+                ),
+            });
         }
     }
     Ok(())
@@ -200,7 +205,10 @@ fn dtype_of(e: &Expr, schema: &Schema, what: &str) -> Result<DataType> {
         .lazy()
         .select([e.clone().alias("__hevx_expr")])
         .collect()
-        .map_err(|err| HevxError::Invalid(format!("{what}: {}", first_line(&err.to_string()))))?;
+        .map_err(|err| HevxError::Expression {
+            what: what.to_string(),
+            message: first_line(&err.to_string()).to_string(),
+        })?;
     Ok(out
         .column("__hevx_expr")
         .map(|c| c.dtype().clone())
@@ -220,10 +228,13 @@ pub fn filter_expr(filter: &str, schema: &Schema) -> Result<Expr> {
     check_columns(&e, schema, &what)?;
     match dtype_of(&e, schema, &what)? {
         DataType::Boolean => Ok(e),
-        dt => Err(HevxError::Invalid(format!(
-            "{what}: the filter is {dt}, not boolean: compare it, e.g. `{} > 0`",
-            filter.trim()
-        ))),
+        dt => Err(HevxError::Expression {
+            what,
+            message: format!(
+                "the filter is {dt}, not boolean: compare it, e.g. `{} > 0`",
+                filter.trim()
+            ),
+        }),
     }
 }
 
@@ -246,10 +257,10 @@ pub fn objective_expr(o: &Objective, schema: &Schema) -> Result<Expr> {
     };
     match dtype_of(&e, schema, &what)? {
         dt if dt.is_primitive_numeric() => Ok(e.cast(DataType::Float64)),
-        dt => Err(HevxError::Invalid(format!(
-            "objective `{}` is {dt}, not numeric",
-            o.column
-        ))),
+        dt => Err(HevxError::Expression {
+            what,
+            message: format!("the objective is {dt}, not numeric"),
+        }),
     }
 }
 
