@@ -31,19 +31,21 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::Controller;
 use crate::cycle::Cycle;
-use crate::error::{HevxError, Result};
+use crate::error::{usage, HevxError, Result};
 use crate::model::battery::battery_power_limits;
 use crate::model::cvt::{cvt_ratio_grid, cvt_secondary_torque};
-use crate::model::engine::{engine_max_torque, engine_min_torque};
+use crate::model::engine::{engine_max_torque, engine_min_torque, Engine};
 use crate::model::final_drive::final_drive_output_torque;
 use crate::model::isa::isa_torque_limits;
 use crate::model::road::road_resistance_force;
 use crate::model::torque_converter::{torque_converter_open_torques, TcState};
-use crate::model::vehicle::{vehicle_crank_request, vehicle_step, Decision, Demand, Vehicle};
+use crate::model::vehicle::{
+    vehicle_crank_request, vehicle_step, Decision, Demand, Outcome, Vehicle,
+};
 
 use super::engine::air_request_for_torque;
 use super::vehicle::DynVehicle;
-use crate::check::Range;
+use crate::check::{show, Range};
 
 /// `[dynamic.supervisor]` section of a design file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -144,29 +146,31 @@ impl RateLimits {
     /// Sets one limit, validating key and value: upper limits (`*_max_*`) must be > 0, lower
     /// limits (`*_min_*`) < 0.
     pub fn set(&mut self, key: &str, value: f64) -> Result<()> {
-        let bad = |why: &str| {
-            Err(HevxError::Invalid(format!(
-                "limit `{key}` = {value}: {why}"
-            )))
+        let bad = |why: String| {
+            Err(HevxError::Parameter {
+                key: key.into(),
+                value: show(value),
+                message: why,
+            })
         };
         if !value.is_finite() {
-            return bad("not a finite number");
+            return bad("is not a finite number".into());
         }
         let upper = key.contains("_max_");
         let slot = match self.slot(key) {
             Some(s) => s,
             None => {
-                return Err(HevxError::Invalid(format!(
-                    "unknown limit `{key}` (value {value}); known: {}",
+                return bad(format!(
+                    "unknown limit `{key}` (known: {})",
                     LIMIT_KEYS.join(", ")
-                )))
+                ))
             }
         };
         if upper && value <= 0.0 {
-            return bad("an upper rate limit must be greater than 0");
+            return bad("an upper rate limit must be greater than 0".into());
         }
         if !upper && value >= 0.0 {
-            return bad("a lower rate limit must be negative (a rate of decrease)");
+            return bad("a lower rate limit must be negative (a rate of decrease)".into());
         }
         *slot = Some(value);
         Ok(())
@@ -175,16 +179,19 @@ impl RateLimits {
     /// Parses `KEY=VALUE`.
     pub fn parse_assignment(&mut self, text: &str) -> Result<()> {
         let (key, value) = text.split_once('=').ok_or_else(|| {
-            HevxError::Invalid(format!(
-                "malformed limit `{text}`: expected KEY=VALUE, e.g. air_rate_max_kg_s2=0.01"
-            ))
+            usage(
+                "--limit",
+                format!(
+                    "malformed limit `{text}`: expected KEY=VALUE, e.g. air_rate_max_kg_s2=0.01"
+                ),
+            )
         })?;
         let key = key.trim();
         let value_text = value.trim();
-        let value: f64 = value_text.parse().map_err(|_| {
-            HevxError::Invalid(format!(
-                "limit `{key}`: value `{value_text}` is not a number"
-            ))
+        let value: f64 = value_text.parse().map_err(|_| HevxError::Parameter {
+            key: key.into(),
+            value: format!("`{value_text}`"),
+            message: "is not a number".into(),
         })?;
         self.set(key, value)
     }
@@ -363,9 +370,8 @@ pub struct Supervisor {
     /// The quasi-static vehicle with its ISA switched off (peak power 0), for the controllers
     /// while a manoeuvre disables the ISA: they then plan for the engine alone.
     qs_without_isa: Vehicle,
-    /// The engine command in force and since when, s.
-    engine_cmd: bool,
-    engine_since: f64,
+    /// The engine command in force and since when.
+    engine: EngineHold,
 }
 
 /// The controller interface in one place (it is the part of the quasi-static API this module
@@ -418,15 +424,17 @@ impl Supervisor {
             limits,
             prev: None,
             qs_without_isa,
-            engine_cmd: false,
-            engine_since: f64::NEG_INFINITY,
+            engine: EngineHold {
+                on: false,
+                since_s: f64::NEG_INFINITY,
+            },
         }
     }
 
     /// The requests in force before the first control period (the rate limits start from them).
     pub fn start_from(&mut self, r: Requests) {
         self.prev = Some(r);
-        self.engine_cmd = r.engine_on;
+        self.engine.on = r.engine_on;
     }
 
     /// F_max at speed `v`, N, and the CVT ratio that gives it (linear interpolation in the
@@ -515,16 +523,49 @@ impl Supervisor {
         r
     }
 
+    /// The requests of one control period before the rate limits: the pedal as a demand
+    /// ([`Supervisor::demand`]), the controller's decision held to the engine's minimum on/off
+    /// times ([`EngineHold`]) and applied at the present CVT ratio ([`Applied`]), then the
+    /// engine and ISA targets, the CVT ratio, the brakes, neutral and lockup, the ISA as the
+    /// starter and the ECU's air request.
     fn decide(&mut self, v: &DynVehicle, o: &Observation, dt: f64) -> Requests {
         let qs = if o.isa_enabled {
             &v.qs
         } else {
             &self.qs_without_isa
         };
+        let brake_max = v.brake.max_torque_nm;
+        let (force, demand) = self.demand(qs, o, brake_max, dt);
+        let (dec, mode) = controller_decide(self.ctrl.as_mut(), qs, o.step, &demand, o.soc);
+        let dec = self.engine.hold(&self.params, qs, o, &demand, dec);
+        let ap = Applied::new(qs, o, &demand, &dec);
+        let (saturated, engine_target, isa_target) = drive_targets(qs, o, force, &ap);
+        let ratio = self.ratio_request(v, qs, o, &demand, &ap, saturated);
+        let engine_on = dec.engine_on;
+        let dl = self.driveline(qs, force, &demand, &ap, engine_on, brake_max);
+        let isa_target = with_starter(qs, o, engine_on, dl.neutral, isa_target);
+        let ecu = ecu(v, &qs.engine, o, engine_on, &dl, engine_target);
+        Requests {
+            air_kg_s: ecu.air_kg_s,
+            isa_torque_nm: if o.isa_enabled { isa_target } else { 0.0 },
+            ratio,
+            brake_torque_nm: dl.brake_nm,
+            lockup: dl.lockup,
+            neutral: dl.neutral,
+            engine_on,
+            fuel_cut: ecu.fuel_cut,
+            engine_torque_nm: ecu.torque_nm,
+            force_n: force,
+            mode,
+        }
+    }
+
+    /// The pedal as a tractive-force request at the wheels, N (u·F_max for the accelerator,
+    /// u·T_brk,max/R for the brake), and the demand the controllers are told: a cycle step at the
+    /// present speed, at `launch_speed_mps` when a positive request starts the vehicle from rest.
+    fn demand(&self, qs: &Vehicle, o: &Observation, brake_max: f64, dt: f64) -> (f64, Demand) {
         let road = &qs.road;
         let radius = road.wheel_radius_m;
-        let e = &qs.engine;
-        let brake_max = v.brake.max_torque_nm;
         let force = if o.pedal >= 0.0 {
             o.pedal * self.pedal_force_scale(o.speed_mps, o.isa_enabled)
         } else {
@@ -547,21 +588,136 @@ impl Supervisor {
             omega_wheel: speed / radius,
             torque_wheel: force * radius,
         };
-        let (dec, mode) = controller_decide(self.ctrl.as_mut(), qs, o.step, &demand, o.soc);
+        (force, demand)
+    }
 
-        // Engine on/off with a minimum time in each state (the quasi-static controllers decide
-        // afresh every period and would start and stop the engine on every ripple of the pedal).
-        // Exceptions: off at once at standstill, on at once when the ISA alone falls short.
+    /// The CVT ratio request: the controller's ratio — unless the present one does as well (no
+    /// more fuel, no more battery power, no more unmet torque, within `ratio_hold_tolerance`),
+    /// which keeps the transmission from hunting between ratios that tie (fuel cut, idle). At
+    /// full demand (`saturated`) the ratio of the largest force instead (the seed: "the CVT ratio
+    /// is set to maintain constant maximum power from the engine during acceleration"), so that
+    /// the ratio does not chase each instant's quasi-static optimum; it then holds an engine
+    /// speed, so it follows r·V = const and is asked for ahead of the transmission's lag by
+    /// τ_cvt·dr/dt = −τ_cvt·r·a/V. Never a ratio that over-speeds the engine.
+    fn ratio_request(
+        &self,
+        v: &DynVehicle,
+        qs: &Vehicle,
+        o: &Observation,
+        demand: &Demand,
+        ap: &Applied,
+        saturated: bool,
+    ) -> f64 {
+        let (out, planned) = (&ap.out, &ap.planned);
+        let e = &qs.engine;
+        let speed = demand.speed_mps;
+        let tol = self.params.ratio_hold_tolerance;
+        let as_good = out.feasible == planned.feasible
+            && out.torque_unmet <= planned.torque_unmet + 1e-3
+            && out.fuel_rate <= planned.fuel_rate * (1.0 + tol) + 1e-7
+            && out.power_battery
+                <= planned.power_battery + tol * planned.power_battery.abs() + 50.0;
+        let mut ratio = if saturated {
+            self.max_force_at(o.speed_mps, o.isa_enabled).1
+        } else if as_good {
+            ap.ratio_now
+        } else {
+            ap.decision.ratio
+        };
+        if speed > 0.0 {
+            let r_redline = ((1.0 - self.params.redline_margin) * e.omega_max
+                - qs.torque_converter.slip_radps)
+                * qs.road.wheel_radius_m
+                / (qs.final_drive.ratio * speed);
+            ratio = ratio.min(r_redline);
+            if saturated
+                && speed > 5.0
+                && out.tc_state == TcState::Locked
+                && ratio < qs.cvt.ratio_max * (1.0 - 1e-6)
+            {
+                let lead = (v.cvt_tau * o.accel_mps2 / speed).clamp(0.0, 0.3);
+                ratio *= 1.0 - lead;
+            }
+        }
+        ratio.clamp(qs.cvt.ratio_min, qs.cvt.ratio_max)
+    }
+
+    /// Brakes, neutral, lockup and fuel cut from the step at the present ratio.
+    ///
+    /// The friction brakes take what the pedal asks at standstill and, moving, what the step
+    /// leaves to them: the quasi-static step gives the ISA at most the brake-blending share β of
+    /// a braking request ([`crate::model::isa::isa_step_torque`], `docs/model.md` §5), so the
+    /// brakes take the rest, (1 − β) of it where the ISA is within its limits.
+    ///
+    /// Neutral where the quasi-static model disengages the converter: a running engine at
+    /// standstill, or coasting/braking below the lockup speed (it idles, `docs/model.md` §3).
+    /// Lockup where the quasi-static model locks, held down to `lockup_hysteresis_radps` below
+    /// idle once engaged; a hybrid stopped with its engine off keeps the clutch engaged.
+    fn driveline(
+        &self,
+        qs: &Vehicle,
+        force: f64,
+        demand: &Demand,
+        ap: &Applied,
+        engine_on: bool,
+        brake_max: f64,
+    ) -> Driveline {
+        let out = &ap.out;
+        let e = &qs.engine;
+        let radius = qs.road.wheel_radius_m;
+        let standstill = demand.speed_mps <= 0.0;
+        let brake_nm = if standstill {
+            (-force * radius).max(0.0).min(brake_max)
+        } else {
+            (-out.torque_brake).clamp(0.0, brake_max)
+        };
+        let neutral = engine_on && (standstill || out.tc_state == TcState::Disengaged);
+        let w_lock = ap.ratio_now * qs.final_drive.ratio * demand.speed_mps / radius
+            + qs.torque_converter.slip_radps;
+        let was_locked = self.prev.is_some_and(|p| p.lockup);
+        let lockup = !neutral
+            && (out.tc_state == TcState::Locked
+                || (standstill && !engine_on)
+                || (was_locked && w_lock >= e.omega_idle - self.params.lockup_hysteresis_radps));
+        Driveline {
+            brake_nm,
+            neutral,
+            lockup,
+            fuel_cut: engine_on && !standstill && out.fuel_rate <= 0.0,
+        }
+    }
+}
+
+/// The engine command in force and since when: the engine keeps each on/off state for a
+/// minimum time.
+struct EngineHold {
+    on: bool,
+    since_s: f64,
+}
+
+impl EngineHold {
+    /// The decision `dec` with the engine held in its state for `engine_min_on_s` /
+    /// `engine_min_off_s` (the quasi-static controllers decide afresh every period and would
+    /// start and stop the engine on every ripple of the pedal). Exceptions: off at once at
+    /// standstill, on at once when the ISA alone falls short.
+    fn hold(
+        &mut self,
+        params: &SupervisorParams,
+        qs: &Vehicle,
+        o: &Observation,
+        demand: &Demand,
+        dec: Decision,
+    ) -> Decision {
         let want = dec.engine_on;
         let mut on = want;
-        if want != self.engine_cmd && demand.speed_mps > 0.0 {
-            let hold = if self.engine_cmd {
-                self.params.engine_min_on_s
+        if want != self.on && demand.speed_mps > 0.0 {
+            let hold = if self.on {
+                params.engine_min_on_s
             } else {
-                self.params.engine_min_off_s
+                params.engine_min_off_s
             };
-            if o.time_s - self.engine_since < hold {
-                on = self.engine_cmd;
+            if o.time_s - self.since_s < hold {
+                on = self.on;
             }
             if want && !on {
                 let alone = Decision {
@@ -570,17 +726,17 @@ impl Supervisor {
                     isa_discharge: o.soc > qs.battery.soc_min,
                     ..dec
                 };
-                let t = vehicle_step(qs, &demand, o.soc, &alone);
+                let t = vehicle_step(qs, demand, o.soc, &alone);
                 if t.torque_unmet > 1e-3 || !t.feasible {
                     on = true;
                 }
             }
         }
-        if on != self.engine_cmd {
-            self.engine_cmd = on;
-            self.engine_since = o.time_s;
+        if on != self.on {
+            self.on = on;
+            self.since_s = o.time_s;
         }
-        let dec = if on == want {
+        if on == want {
             dec
         } else {
             Decision {
@@ -589,13 +745,30 @@ impl Supervisor {
                 isa_discharge: dec.isa_discharge || (!on && o.soc > qs.battery.soc_min),
                 ..dec
             }
-        };
+        }
+    }
+}
 
-        // The decision at the ratio the CVT has now. The ISA keeps the power it was given (the
-        // controller's split), the engine gives the rest of the crankshaft request there.
+/// The decision at the ratio the CVT has now. The ISA keeps the power it was given (the
+/// controller's split), the engine gives the rest of the crankshaft request there.
+struct Applied {
+    /// The decision as held ([`EngineHold`]).
+    decision: Decision,
+    /// Its step at the controller's ratio.
+    planned: Outcome,
+    /// The present CVT ratio within its range, –.
+    ratio_now: f64,
+    /// The decision moved to `ratio_now`.
+    now: Decision,
+    /// Its step.
+    out: Outcome,
+}
+
+impl Applied {
+    fn new(qs: &Vehicle, o: &Observation, demand: &Demand, dec: &Decision) -> Applied {
         let ratio_now = o.ratio.clamp(qs.cvt.ratio_min, qs.cvt.ratio_max);
-        let planned = vehicle_step(qs, &demand, o.soc, &dec);
-        let cr_now = vehicle_crank_request(qs, &demand, ratio_now, dec.engine_on);
+        let planned = vehicle_step(qs, demand, o.soc, dec);
+        let cr_now = vehicle_crank_request(qs, demand, ratio_now, dec.engine_on);
         let engine_torque = if dec.engine_on && dec.engine_torque > 0.0 {
             let p_isa = planned.torque_isa * planned.omega_crank;
             let w_now = cr_now.omega_crank.max(1.0);
@@ -608,131 +781,116 @@ impl Supervisor {
             engine_torque,
             isa_charge: dec.isa_charge && o.isa_enabled,
             isa_discharge: dec.isa_discharge && o.isa_enabled,
-            ..dec
+            ..*dec
         };
-        let out = vehicle_step(qs, &demand, o.soc, &now);
-        // A request beyond what engine and ISA can give: both give their maximum at the
-        // crankshaft speed there is (`docs/model.md` §7), whatever speed the quasi-static converter
-        // would have run at.
-        let saturated = force > 0.0 && (out.torque_unmet > 1e-3 || !out.feasible);
-        let w_sat = o.omega_crank.clamp(e.omega_idle, e.omega_max);
-        let (engine_target, isa_target) = if saturated {
-            let (p_lo, p_hi) = battery_power_limits(&qs.battery, o.soc);
-            let isa = if now.isa_discharge {
-                isa_torque_limits(&qs.isa, w_sat, p_lo, p_hi).1
-            } else {
-                out.torque_isa.max(0.0)
-            };
-            let eng = if dec.engine_on {
-                engine_max_torque(e, w_sat)
-            } else {
-                0.0
-            };
-            (eng, isa)
-        } else {
-            (out.torque_engine, out.torque_isa)
-        };
-        // CVT: the controller's ratio — unless the present one does as well (no more fuel, no
-        // more battery power, no more unmet torque, within `ratio_hold_tolerance`), which keeps
-        // the transmission from hunting between ratios that tie (fuel cut, idle). At full demand
-        // the ratio of the largest force instead (the seed: "the CVT ratio is set to maintain
-        // constant maximum power from the engine during acceleration"), so that the ratio does
-        // not chase each instant's quasi-static optimum; it then holds an engine speed, so it
-        // follows r·V = const and is asked for ahead of the transmission's lag by
-        // τ_cvt·dr/dt = −τ_cvt·r·a/V. Never a ratio that over-speeds the engine.
-        let tol = self.params.ratio_hold_tolerance;
-        let as_good = out.feasible == planned.feasible
-            && out.torque_unmet <= planned.torque_unmet + 1e-3
-            && out.fuel_rate <= planned.fuel_rate * (1.0 + tol) + 1e-7
-            && out.power_battery
-                <= planned.power_battery + tol * planned.power_battery.abs() + 50.0;
-        let mut ratio = if saturated {
-            self.max_force_at(o.speed_mps, o.isa_enabled).1
-        } else if as_good {
-            ratio_now
-        } else {
-            dec.ratio
-        };
-        if speed > 0.0 {
-            let r_redline = ((1.0 - self.params.redline_margin) * e.omega_max
-                - qs.torque_converter.slip_radps)
-                * radius
-                / (qs.final_drive.ratio * speed);
-            ratio = ratio.min(r_redline);
-            if saturated
-                && speed > 5.0
-                && out.tc_state == TcState::Locked
-                && ratio < qs.cvt.ratio_max * (1.0 - 1e-6)
-            {
-                let lead = (v.cvt_tau * o.accel_mps2 / speed).clamp(0.0, 0.3);
-                ratio *= 1.0 - lead;
-            }
+        let out = vehicle_step(qs, demand, o.soc, &now);
+        Applied {
+            decision: *dec,
+            planned,
+            ratio_now,
+            now,
+            out,
         }
-        let ratio = ratio.clamp(qs.cvt.ratio_min, qs.cvt.ratio_max);
+    }
+}
 
-        let standstill = demand.speed_mps <= 0.0;
-        let brake = if standstill {
-            (-force * radius).max(0.0).min(brake_max)
-        } else {
-            (-out.torque_brake).clamp(0.0, brake_max)
-        };
-        let engine_on = dec.engine_on;
-        // Neutral where the quasi-static model disengages the converter: a running engine at
-        // standstill, or coasting/braking below the lockup speed (it idles, `docs/model.md` §3).
-        let neutral = engine_on && (standstill || out.tc_state == TcState::Disengaged);
-        // Lockup where the quasi-static model locks, held down to `lockup_hysteresis_radps`
-        // below idle once engaged; a hybrid stopped with its engine off keeps the clutch engaged.
-        let w_lock = ratio_now * qs.final_drive.ratio * demand.speed_mps / radius
-            + qs.torque_converter.slip_radps;
-        let was_locked = self.prev.is_some_and(|p| p.lockup);
-        let lockup = !neutral
-            && (out.tc_state == TcState::Locked
-                || (standstill && !engine_on)
-                || (was_locked && w_lock >= e.omega_idle - self.params.lockup_hysteresis_radps));
-        let fuel_cut = engine_on && !standstill && out.fuel_rate <= 0.0;
+/// Whether the request is beyond what engine and ISA can give (`saturated`), and the engine and
+/// ISA torque targets, N·m: those of the step at the present ratio, or when saturated both at
+/// their maximum at the crankshaft speed there is (`docs/model.md` §7), whatever speed the
+/// quasi-static converter would have run at.
+fn drive_targets(qs: &Vehicle, o: &Observation, force: f64, ap: &Applied) -> (bool, f64, f64) {
+    let (out, now) = (&ap.out, &ap.now);
+    let e = &qs.engine;
+    let saturated = force > 0.0 && (out.torque_unmet > 1e-3 || !out.feasible);
+    if !saturated {
+        return (false, out.torque_engine, out.torque_isa);
+    }
+    let w_sat = o.omega_crank.clamp(e.omega_idle, e.omega_max);
+    let (p_lo, p_hi) = battery_power_limits(&qs.battery, o.soc);
+    let isa = if now.isa_discharge {
+        isa_torque_limits(&qs.isa, w_sat, p_lo, p_hi).1
+    } else {
+        out.torque_isa.max(0.0)
+    };
+    let eng = if ap.decision.engine_on {
+        engine_max_torque(e, w_sat)
+    } else {
+        0.0
+    };
+    (true, eng, isa)
+}
 
-        // The ISA is the starter: an engine commanded on is cranked with the ISA's full torque
-        // until it fires and, in neutral, until it has reached idle.
-        let cranking = !o.engine_running || (neutral && o.omega_crank < e.omega_idle);
-        let isa_target = if engine_on && cranking && qs.isa.present() {
-            isa_target.max(crate::model::isa::isa_max_torque(
-                &qs.isa,
-                o.omega_crank.max(0.0),
-            ))
-        } else {
-            isa_target
-        };
+/// Brakes, neutral, lockup and fuel cut of one control period ([`Supervisor::driveline`]).
+struct Driveline {
+    /// Friction-brake torque request (≥ 0), N·m.
+    brake_nm: f64,
+    neutral: bool,
+    lockup: bool,
+    /// The quasi-static engine is cut off (moving, no fuel).
+    fuel_cut: bool,
+}
 
-        // ECU: torque target, idle governor, air request.
-        let w = o.omega_crank;
-        let mut t_e = if neutral { 0.0 } else { engine_target };
-        if engine_on && o.engine_running {
-            // In neutral the governor holds idle both ways; driving it only lifts the engine.
-            let err = e.omega_idle - w;
-            if neutral || err > 0.0 {
-                t_e += v.engine.idle_gain * err;
-            }
+/// The ISA is the starter: an engine commanded on is cranked with the ISA's full torque until
+/// it fires and, in neutral, until it has reached idle.
+fn with_starter(
+    qs: &Vehicle,
+    o: &Observation,
+    engine_on: bool,
+    neutral: bool,
+    isa_target: f64,
+) -> f64 {
+    let e = &qs.engine;
+    let cranking = !o.engine_running || (neutral && o.omega_crank < e.omega_idle);
+    if engine_on && cranking && qs.isa.present() {
+        isa_target.max(crate::model::isa::isa_max_torque(
+            &qs.isa,
+            o.omega_crank.max(0.0),
+        ))
+    } else {
+        isa_target
+    }
+}
+
+/// What the ECU asks of the engine in one control period.
+struct Ecu {
+    /// Torque target, N·m.
+    torque_nm: f64,
+    fuel_cut: bool,
+    /// Air-flow request, kg/s.
+    air_kg_s: f64,
+}
+
+/// The ECU: the torque target with the idle governor (in neutral it holds idle both ways;
+/// driving it only lifts the engine), at least the engine's fuel-cut torque; fuel cut where the
+/// quasi-static engine is cut off and the target gives no torque; the air request for the
+/// target at the present crankshaft speed.
+fn ecu(
+    v: &DynVehicle,
+    e: &Engine,
+    o: &Observation,
+    engine_on: bool,
+    dl: &Driveline,
+    engine_target: f64,
+) -> Ecu {
+    let w = o.omega_crank;
+    let mut t_e = if dl.neutral { 0.0 } else { engine_target };
+    if engine_on && o.engine_running {
+        let err = e.omega_idle - w;
+        if dl.neutral || err > 0.0 {
+            t_e += v.engine.idle_gain * err;
         }
-        let t_e = t_e.max(engine_min_torque(e, w.max(e.omega_idle)));
-        let cut = fuel_cut && t_e <= 0.0;
-        let air = if !engine_on || cut {
-            0.0
-        } else {
-            air_request_for_torque(&v.engine, w, t_e.max(0.0))
-        };
-        Requests {
-            air_kg_s: air,
-            isa_torque_nm: if o.isa_enabled { isa_target } else { 0.0 },
-            ratio,
-            brake_torque_nm: brake,
-            lockup,
-            neutral,
-            engine_on,
-            fuel_cut: cut,
-            engine_torque_nm: t_e,
-            force_n: force,
-            mode,
-        }
+    }
+    let t_e = t_e.max(engine_min_torque(e, w.max(e.omega_idle)));
+    let cut = dl.fuel_cut && t_e <= 0.0;
+    let air = if !engine_on || cut {
+        0.0
+    } else {
+        air_request_for_torque(&v.engine, w, t_e.max(0.0))
+    };
+    Ecu {
+        torque_nm: t_e,
+        fuel_cut: cut,
+        air_kg_s: air,
     }
 }
 
