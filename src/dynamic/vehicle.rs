@@ -240,7 +240,9 @@ pub fn slip_target(v: &DynVehicle, sign: f64, omega_t: f64) -> f64 {
 
 /// Derivative of the state for inputs `u`, discrete state `d`, and the cylinder air flow of
 /// one production delay ago `air_delayed` (eq 4.44; `None` uses the present flow, as the
-/// linearisation and steady states do).
+/// linearisation and steady states do): the engine ([`engine_terms`]), the ISA and battery
+/// ([`isa_terms`]), the CVT ratio, the driveshaft ([`driveshaft_terms`]), the converter with the
+/// crankshaft and the CVT inertias ([`converter_terms`]) and the vehicle ([`vehicle_terms`]).
 pub fn derivatives(
     v: &DynVehicle,
     s: &State,
@@ -249,11 +251,71 @@ pub fn derivatives(
     air_delayed: Option<f64>,
 ) -> Eval {
     let x = &s.0;
-    let e = &v.engine;
-    let qs = &v.qs;
     let mut dx = [0.0; ix::N];
+    let eng = engine_terms(v, x, u, d, air_delayed, &mut dx);
+    let isa = isa_terms(v, x, u, eng.w_e, &mut dx);
 
-    // Engine air path (4.40–4.43). A stopped engine neither pumps nor leaks: the manifold holds.
+    // CVT ratio (4.58).
+    let cvt = &v.qs.cvt;
+    let r = x[ix::RATIO].clamp(cvt.ratio_min, cvt.ratio_max);
+    let r_dot = cvt_ratio_rate(cvt, v.cvt_tau, r, u.ratio_req);
+    dx[ix::RATIO] = r_dot;
+
+    let (t_fd, t_load) = driveshaft_terms(v, x, &mut dx);
+    let tc = converter_terms(
+        v,
+        x,
+        u,
+        d,
+        (eng.t_e, isa.t_isa, t_load),
+        (r, r_dot),
+        &mut dx,
+    );
+    let (accel, held) = vehicle_terms(v, x, u, t_fd, &mut dx);
+    dx[ix::FUEL] = eng.fuel_rate;
+
+    Eval {
+        dx,
+        engine_torque_nm: eng.t_e,
+        isa_torque_nm: isa.t_isa,
+        pump_torque_nm: tc.t_p,
+        turbine_torque_nm: tc.t_t,
+        clutch_torque_nm: tc.t_cl,
+        primary_torque_nm: tc.t_cvt_p,
+        shaft_torque_nm: t_fd,
+        accel_m_s2: accel,
+        fuel_rate_kg_s: eng.fuel_rate,
+        air_cyl_kg_s: eng.air_cyl,
+        battery_power_w: isa.p_batt,
+        battery_current_a: isa.current,
+        held,
+    }
+}
+
+/// The engine's part of one evaluation.
+struct EngineTerms {
+    /// Crankshaft speed (≥ 0), rad/s.
+    w_e: f64,
+    /// Net engine torque T_e − B_eng·ω_e, N·m.
+    t_e: f64,
+    /// Fuel flow, kg/s.
+    fuel_rate: f64,
+    /// Cylinder air flow, kg/s.
+    air_cyl: f64,
+}
+
+/// Engine air path (4.40–4.43) and torque production (4.44–4.46) with the rev limiter and the
+/// damping of 4.47; sets the derivatives of the throttle flow and the manifold pressure. A
+/// stopped engine neither pumps nor leaks: the manifold holds.
+fn engine_terms(
+    v: &DynVehicle,
+    x: &[f64; ix::N],
+    u: &Inputs,
+    d: &Discrete,
+    air_delayed: Option<f64>,
+    dx: &mut [f64; ix::N],
+) -> EngineTerms {
+    let e = &v.engine;
     let w_e = x[ix::W_E].max(0.0);
     let p_m = x[ix::P_M];
     dx[ix::M_TH] = throttle_flow_rate(e, x[ix::M_TH], u.air_req_kg_s.max(0.0));
@@ -266,7 +328,6 @@ pub fn derivatives(
         let m_in = x[ix::M_TH].max(0.0).min(throttle_flow_limit(e, p_m));
         dx[ix::P_M] = manifold_pressure_rate(e, m_in, air_cyl);
     }
-    // Torque production (4.44–4.46) with the rev limiter, and the damping of 4.47.
     // Injection is off in fuel cut and above the redline (rev limiter).
     let fuel_cut = !d.injecting || w_e > e.qs.omega_max;
     let (t_prod, t_damp) = if d.running {
@@ -280,14 +341,39 @@ pub fn derivatives(
     } else {
         (0.0, 0.0)
     };
-    let t_e = t_prod - t_damp;
     let fuel_rate = if d.running && !fuel_cut {
         air_cyl / e.afr
     } else {
         0.0
     };
+    EngineTerms {
+        w_e,
+        t_e: t_prod - t_damp,
+        fuel_rate,
+        air_cyl,
+    }
+}
 
-    // ISA (4.49–4.51) within the battery's power limits at this SOC.
+/// The ISA's and the battery's part of one evaluation.
+struct IsaTerms {
+    /// Applied ISA torque, N·m.
+    t_isa: f64,
+    /// Battery terminal power (> 0 discharging), W.
+    p_batt: f64,
+    /// Battery current, A.
+    current: f64,
+}
+
+/// ISA (4.49–4.51) within the battery's power limits at this SOC, and the battery (4.24–4.27);
+/// sets the derivatives of the ISA torque, the SOC and the two battery energies.
+fn isa_terms(
+    v: &DynVehicle,
+    x: &[f64; ix::N],
+    u: &Inputs,
+    w_e: f64,
+    dx: &mut [f64; ix::N],
+) -> IsaTerms {
+    let qs = &v.qs;
     let soc = x[ix::SOC];
     let b = &qs.battery;
     let (p_lo, p_hi) = battery_power_limits(b, soc);
@@ -307,32 +393,64 @@ pub fn derivatives(
         battery_ocv(b, soc) / (2.0 * battery_resistance(b, soc))
     };
     dx[ix::SOC] = battery_soc_rate(b, current);
+    dx[ix::E_BATT] = p_batt;
+    dx[ix::E_CHEM] = battery_ocv(b, soc) * current;
+    IsaTerms {
+        t_isa,
+        p_batt,
+        current,
+    }
+}
 
-    // CVT ratio (4.58).
-    let cvt = &qs.cvt;
-    let r = x[ix::RATIO].clamp(cvt.ratio_min, cvt.ratio_max);
-    let r_dot = cvt_ratio_rate(cvt, v.cvt_tau, r, u.ratio_req);
-    dx[ix::RATIO] = r_dot;
-    let w_s = x[ix::W_S];
-    let w_t = r * w_s;
-
-    // Driveshaft (4.61–4.62) and the load it puts on the secondary through the final drive.
-    let fd = &qs.final_drive;
-    let radius = qs.road.wheel_radius_m;
-    let speed = x[ix::V];
-    let w_ds = w_s / fd.ratio;
-    let w_wh = speed.max(0.0) / radius;
+/// Driveshaft (4.61–4.62): its torque to the wheels T_fd and the load it puts on the CVT
+/// secondary through the final drive, N·m; sets the derivative of the shaft torque.
+fn driveshaft_terms(v: &DynVehicle, x: &[f64; ix::N], dx: &mut [f64; ix::N]) -> (f64, f64) {
+    let fd = &v.qs.final_drive;
+    let radius = v.qs.road.wheel_radius_m;
+    let w_ds = x[ix::W_S] / fd.ratio;
+    let w_wh = x[ix::V].max(0.0) / radius;
     let t_fd = driveshaft_torque(&v.shaft, x[ix::T_DS], w_ds, w_wh);
     dx[ix::T_DS] = driveshaft_torque_rate(&v.shaft, w_ds, w_wh);
-    let t_load = final_drive_input_torque(fd, t_fd);
+    (t_fd, final_drive_input_torque(fd, t_fd))
+}
 
-    // Torque converter and crankshaft (4.47, 4.52–4.57) with the CVT inertias (4.59–4.60).
+/// The converter's part of one evaluation, N·m.
+struct ConverterTerms {
+    /// Hydraulic pump torque.
+    t_p: f64,
+    /// Hydraulic turbine torque.
+    t_t: f64,
+    /// Lockup clutch torque (on the turbine).
+    t_cl: f64,
+    /// CVT primary pulley torque.
+    t_cvt_p: f64,
+}
+
+/// Torque converter and crankshaft (4.47, 4.52–4.57) with the CVT inertias (4.59–4.60), from
+/// the engine, ISA and secondary-load torques `(t_e, t_isa, t_load)` and the CVT ratio and its
+/// rate `(r, r_dot)`: locked, the minimum-slip controller sets the slip rate and the crankshaft
+/// and the CVT move as one; open or disengaged, the crankshaft and the turbine side each under
+/// their own torques. Sets the derivatives of the secondary speed, the crankshaft speed and the
+/// lockup engagement.
+fn converter_terms(
+    v: &DynVehicle,
+    x: &[f64; ix::N],
+    u: &Inputs,
+    d: &Discrete,
+    (t_e, t_isa, t_load): (f64, f64, f64),
+    (r, r_dot): (f64, f64),
+    dx: &mut [f64; ix::N],
+) -> ConverterTerms {
+    let cvt = &v.qs.cvt;
+    let w_e = x[ix::W_E].max(0.0);
+    let w_s = x[ix::W_S];
+    let w_t = r * w_s;
     let (t_p, t_t) = match d.tc {
         TcMode::Disengaged => (0.0, 0.0),
         _ => tc_fluid_torques(&v.tc, w_e, w_t),
     };
     let engage = x[ix::ENGAGE];
-    let j1 = e.j1;
+    let j1 = v.engine.j1;
     let (a_s, dw_e, t_cl, t_cvt_p) = match d.tc {
         TcMode::Locked => {
             let sigma = tc_slip_rate(&v.tc, w_e - w_t, slip_target(v, d.slip_sign, w_t));
@@ -362,11 +480,29 @@ pub fn derivatives(
     } else {
         0.0
     };
+    ConverterTerms {
+        t_p,
+        t_t,
+        t_cl,
+        t_cvt_p,
+    }
+}
 
-    // Brake (4.63) and the vehicle (4.36, 4.64).
+/// Brake (4.63) and the vehicle (4.36, 4.64) under the driveshaft's torque `t_fd`: the
+/// acceleration, m/s², and whether the brakes hold it at standstill; sets the derivatives of the
+/// brake torque, the speed and the distance.
+fn vehicle_terms(
+    v: &DynVehicle,
+    x: &[f64; ix::N],
+    u: &Inputs,
+    t_fd: f64,
+    dx: &mut [f64; ix::N],
+) -> (f64, bool) {
     dx[ix::T_BRK] = brake_torque_rate(&v.brake, x[ix::T_BRK], u.brake_torque_req_nm);
     let t_brk = x[ix::T_BRK].max(0.0);
-    let road = &qs.road;
+    let road = &v.qs.road;
+    let radius = road.wheel_radius_m;
+    let speed = x[ix::V];
     let m = road.mass_kg;
     let (accel, held) = if speed <= 1e-9 {
         // Standstill: the brakes and static rolling resistance hold what they can.
@@ -387,27 +523,8 @@ pub fn derivatives(
         )
     };
     dx[ix::V] = accel;
-    dx[ix::FUEL] = fuel_rate;
     dx[ix::POS] = speed.max(0.0);
-    dx[ix::E_BATT] = p_batt;
-    dx[ix::E_CHEM] = battery_ocv(b, soc) * current;
-
-    Eval {
-        dx,
-        engine_torque_nm: t_e,
-        isa_torque_nm: t_isa,
-        pump_torque_nm: t_p,
-        turbine_torque_nm: t_t,
-        clutch_torque_nm: t_cl,
-        primary_torque_nm: t_cvt_p,
-        shaft_torque_nm: t_fd,
-        accel_m_s2: accel,
-        fuel_rate_kg_s: fuel_rate,
-        air_cyl_kg_s: air_cyl,
-        battery_power_w: p_batt,
-        battery_current_a: current,
-        held,
-    }
+    (accel, held)
 }
 
 /// History of the cylinder air flow for the torque-production delay of eq 4.45: samples at the
