@@ -211,10 +211,11 @@ impl Scenario {
                 }
             }
             other => {
-                return Err(HevxError::Invalid(format!(
-                    "unknown manoeuvre `{other}` (known: {})",
-                    MANOEUVRES.join(", ")
-                )))
+                return Err(HevxError::Unknown {
+                    what: "manoeuvre",
+                    name: other.into(),
+                    known: MANOEUVRES.join(", "),
+                })
             }
         };
         Ok(s)

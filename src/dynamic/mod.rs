@@ -87,6 +87,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::check::show;
 use crate::design::Design;
 use crate::error::{HevxError, Result};
 
@@ -127,21 +128,29 @@ impl DynamicParams {
         .concat();
         for (key, x, range) in checks {
             if let Some(why) = range.violated(x) {
-                return Err(HevxError::Invalid(format!("`{key}`: value {x} {why}")));
+                return Err(HevxError::Parameter {
+                    key: key.into(),
+                    value: show(x),
+                    message: why,
+                });
             }
         }
         if self.integrator.step_s > 0.005 {
-            return Err(HevxError::Invalid(format!(
-                "`dynamic.integrator.step_s`: value {} is too coarse for the 10 ms ISA time \
-                 constant (at most 0.005 s)",
-                self.integrator.step_s
-            )));
+            return Err(HevxError::Parameter {
+                key: "dynamic.integrator.step_s".into(),
+                value: show(self.integrator.step_s),
+                message: "is too coarse for the 10 ms ISA time constant (at most 0.005 s)".into(),
+            });
         }
         if self.integrator.step_s > self.supervisor.control_period_s {
-            return Err(HevxError::Invalid(format!(
-                "`dynamic.integrator.step_s`: value {} exceeds the control period {}",
-                self.integrator.step_s, self.supervisor.control_period_s
-            )));
+            return Err(HevxError::Parameter {
+                key: "dynamic.integrator.step_s".into(),
+                value: show(self.integrator.step_s),
+                message: format!(
+                    "exceeds the control period {}",
+                    show(self.supervisor.control_period_s)
+                ),
+            });
         }
         self.limits.validate()
     }
