@@ -8,7 +8,8 @@
 //! 1. The pedal u ∈ [−1, 1] becomes a tractive-force request at the wheels: u·F_max(V) for the
 //!    accelerator, F_max the largest force engine and ISA can give at this speed
 //!    ([`max_wheel_force`], with a headroom so that full pedal is full power), and u·T_brk,max/R
-//!    for the brake pedal (regeneration first, as the controllers do).
+//!    for the brake pedal (regeneration first, up to the brake-blending share β of
+//!    `[isa] brake_blend_limit`, as the controllers do).
 //! 2. The quasi-static controller decides on that request as if it were a cycle step at the
 //!    present speed (CVT ratio, engine on/off, engine torque, ISA use). The engine keeps each
 //!    on/off state for a minimum time (the controllers decide afresh every period), except that
