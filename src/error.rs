@@ -95,9 +95,6 @@ pub enum HevxError {
     /// A value that cannot be written as TOML.
     #[error("TOML: {0}")]
     Toml(#[from] toml::ser::Error),
-    /// Being replaced by the typed variants above.
-    #[error("{0}")]
-    Invalid(String),
 }
 
 pub type Result<T, E = HevxError> = std::result::Result<T, E>;

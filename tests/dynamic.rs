@@ -569,3 +569,66 @@ fn command_line_arguments_parse() {
     ])
     .is_err());
 }
+
+/// ECMS in the dynamic model: the quasi-static co-state, adapted until the run is
+/// charge-sustaining, burns less than the rule-based controller in the same model and lands
+/// near the quasi-static optimum (which charges nothing for engine starts).
+#[test]
+fn ecms_in_the_dynamic_model_is_charge_sustaining_and_beats_rules() {
+    use hevx::control::OptimalParams;
+    use hevx::dynamic::ecms::drive_ecms;
+    let design = Design::baseline();
+    let p = DynamicParams::default();
+    let cycle = cycle::resolve("hwfet").unwrap();
+    let scenario = Scenario::cycle(cycle.clone());
+    let opt = OptimalParams::default();
+    let opts = DriveOptions {
+        controller: ControllerKind::Ecms,
+        ..DriveOptions::default()
+    };
+    let (r, c) = drive_ecms(&design, &p, &scenario, &opts, &opt).unwrap();
+    let s = &r.summary;
+    assert!(c.charge_sustaining, "{c:?}");
+    assert!(
+        (s.soc_final - s.soc_initial).abs() <= opt.soc_tolerance,
+        "{c:?}"
+    );
+    assert!(c.runs >= 1 && c.runs <= hevx::dynamic::ecms::MAX_RUNS);
+    assert_eq!(c.adapted, c.lambda != c.lambda_quasi_static);
+    let rules = drive(
+        &design,
+        &p,
+        &scenario,
+        &DriveOptions {
+            controller: ControllerKind::Rules,
+            ..DriveOptions::default()
+        },
+    )
+    .unwrap()
+    .summary;
+    assert!(
+        s.fuel_soc_corrected_kg < rules.fuel_soc_corrected_kg,
+        "ecms {} kg, rules {} kg",
+        s.fuel_soc_corrected_kg,
+        rules.fuel_soc_corrected_kg
+    );
+    let qs = simulate(
+        &design.vehicle(),
+        &cycle,
+        control::build(ControllerKind::Pmp, &design.rules)
+            .unwrap()
+            .as_mut(),
+        false,
+    );
+    let gap = s.fuel_soc_corrected_kg / qs.summary.fuel_soc_corrected_kg - 1.0;
+    println!(
+        "HWFET: dynamic ecms {:.4} kg ({} runs, λ {:.5} → {:.5} kg), quasi-static pmp {:.4} kg: {:+.2} %",
+        s.fuel_soc_corrected_kg,
+        c.runs,
+        c.lambda_quasi_static,
+        c.lambda,
+        qs.summary.fuel_soc_corrected_kg,
+        100.0 * gap
+    );
+    assert!(gap > 0.0 && gap < 0.05, "{gap}");
+}

@@ -521,6 +521,60 @@ fn run_pareto_round_trips_through_parquet_and_plots_svg() {
 }
 
 #[test]
+fn three_objectives_plot_as_a_scatter_matrix_of_their_pairs() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("sweep.parquet");
+    let mut df = sweep_like(200);
+    // A third criterion that trades against both (a driveability dose rising with economy).
+    let mpg = f64s(&df, "mpg_combined");
+    let mut rng = SplitMix64(5);
+    let vdv: Vec<f64> = mpg
+        .iter()
+        .map(|m| ((0.02 * m + rng.next_f64()) * 100.0).round() / 100.0)
+        .collect();
+    df.with_column(Column::new("hard_accel_vdv_m_s1_75".into(), vdv.clone()))
+        .unwrap();
+    write_parquet(&input, &mut df);
+    let svg = dir.path().join("front.svg");
+    let objs = "max:mpg_combined,min:accel_0_60_s,min:hard_accel_vdv_m_s1_75";
+    run_pareto(&input, objs, None, None, Some(&svg), false).unwrap();
+    // The front by brute force over the feasible rows.
+    let accel = f64s(&df, "accel_0_60_s");
+    let feasible: Vec<bool> = df
+        .column("feasible")
+        .unwrap()
+        .bool()
+        .unwrap()
+        .iter()
+        .map(|b| b == Some(true))
+        .collect();
+    let rows: Vec<usize> = (0..df.height()).filter(|&i| feasible[i]).collect();
+    let points: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|&i| vec![mpg[i], accel[i], vdv[i]])
+        .collect();
+    let ranks = brute_fronts(&points, &[Sense::Max, Sense::Min, Sense::Min]);
+    let on_front = ranks.iter().filter(|&&r| r == 1).count();
+    assert!(on_front > 2, "{on_front}");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    // One panel per pair: (mpg, accel), (mpg, vdv), (accel, vdv), each with the whole front.
+    assert_eq!(text.matches("Pareto front over 3 objectives: ").count(), 3);
+    assert_eq!(
+        text.matches(&format!("Pareto front ({on_front})")).count(),
+        3,
+        "{on_front} designs on the front"
+    );
+    for pair in [
+        "accel_0_60_s vs mpg_combined",
+        "hard_accel_vdv_m_s1_75 vs mpg_combined",
+        "hard_accel_vdv_m_s1_75 vs accel_0_60_s",
+    ] {
+        assert!(text.contains(pair), "{pair}");
+    }
+    assert_eq!(text.matches("baseline (rank ").count(), 3);
+}
+
+#[test]
 fn run_pareto_errors_are_clear() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("r.parquet");

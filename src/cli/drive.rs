@@ -34,7 +34,8 @@ pub struct DriveArgs {
     /// A drive cycle followed by the driver: a built-in name (see `hevx cycles`) or a CSV file.
     #[arg(long)]
     pub cycle: Option<String>,
-    /// Energy management: engine-only or rules.
+    /// Energy management: engine-only, rules, or ecms (the quasi-static co-state, adapted until
+    /// the run is charge-sustaining).
     #[arg(long, default_value = "rules")]
     pub controller: crate::control::ControllerKind,
     /// A rate limit on a control variable, KEY=VALUE (repeatable): air_rate_max_kg_s2,
@@ -140,8 +141,15 @@ pub fn run(args: DriveArgs) -> Result<()> {
         limits,
         weighting: w,
         keep_trace: args.trace.is_some() || args.plot.is_some(),
+        ..DriveOptions::default()
     };
-    let result = drive(&design, &params, &scenario, &opts)?;
+    let (result, costate) = if args.controller == crate::control::ControllerKind::Ecms {
+        let opt = crate::control::OptimalParams::default();
+        let (r, c) = crate::dynamic::ecms::drive_ecms(&design, &params, &scenario, &opts, &opt)?;
+        (r, Some(c))
+    } else {
+        (drive(&design, &params, &scenario, &opts)?, None)
+    };
     if let Some(path) = &args.trace {
         write_table(&trace_table(&result.trace), path)
             .with_context(|| format!("writing the trace to {}", path.display()))?;
@@ -152,11 +160,44 @@ pub fn run(args: DriveArgs) -> Result<()> {
             .with_context(|| format!("writing the plot to {}", path.display()))?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&result.summary)?);
+        let mut out = serde_json::to_value(&result.summary)?;
+        if let Some(c) = &costate {
+            out["costate"] = serde_json::to_value(c)?;
+        }
+        println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         print_summary(&result.summary);
+        if let Some(c) = &costate {
+            print_costate(c);
+        }
     }
     Ok(())
+}
+
+/// How `ecms` found its co-state.
+fn print_costate(c: &crate::dynamic::ecms::CostateReport) {
+    println!(
+        "co-state                {:.6} kg applied; {:.6} kg from the quasi-static shooting ({})",
+        c.lambda,
+        c.lambda_quasi_static,
+        if c.quasi_static_converged {
+            "converged"
+        } else {
+            "not converged"
+        }
+    );
+    println!(
+        "charge-sustaining       {} (|ΔSOC| ≤ {}) after {} dynamic run{}{}",
+        if c.charge_sustaining { "yes" } else { "no" },
+        c.soc_tolerance,
+        c.runs,
+        if c.runs == 1 { "" } else { "s" },
+        if c.adapted {
+            ", the co-state adapted"
+        } else {
+            ", the quasi-static co-state as it is"
+        }
+    );
 }
 
 /// Speed, acceleration and jerk against time, stacked.
@@ -291,7 +332,12 @@ pub fn run_table(args: DriveTableArgs) -> Result<()> {
         (TcMode::Locked, SEED_TABLE_B2[0]),
         (TcMode::Open, SEED_TABLE_B2[1]),
     ] {
-        let sweep = resonance_sweep(&v, tc, 18, omega).map_err(crate::HevxError::Invalid)?;
+        let sweep =
+            resonance_sweep(&v, tc, 18, omega).map_err(|e| crate::HevxError::Parameter {
+                key: "dynamic".into(),
+                value: format!("{tc:?} at 2000 rev/min"),
+                message: format!("the driveline's linearisation cannot be used: {e}"),
+            })?;
         res.push((tc, resonance_range(&sweep), seed, sweep));
     }
     if let Some(path) = &args.out {

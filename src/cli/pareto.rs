@@ -168,14 +168,16 @@ pub fn run_pareto(
     if let Some(p) = plot {
         let baseline = match base {
             Some(i) if objs.len() >= 2 => {
-                let x = objective_values(&df, &objs[0])?[i].unwrap_or(f64::NAN);
-                let y = objective_values(&df, &objs[1])?[i].unwrap_or(f64::NAN);
+                let at = objs
+                    .iter()
+                    .map(|o| Ok(objective_values(&df, o)?[i].unwrap_or(f64::NAN)))
+                    .collect::<Result<Vec<f64>>>()?;
                 let name = base_label.clone().unwrap_or_else(|| "baseline".into());
                 let name = match base_rank {
                     Some(r) => format!("{name} (rank {r})"),
                     None => format!("{name} (not ranked)"),
                 };
-                Some((x, y, name))
+                Some((at, name))
             }
             _ => None,
         };

@@ -72,6 +72,7 @@ pub mod brake;
 pub mod cvt;
 pub mod driver;
 pub mod driveshaft;
+pub mod ecms;
 pub mod engine;
 pub mod isa;
 pub mod linear;

@@ -13,6 +13,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::ecms_causal::CausalEcms;
 use crate::control::{self, ControllerKind};
 use crate::design::Design;
 use crate::error::{HevxError, Result};
@@ -72,6 +73,10 @@ pub struct DriveOptions {
     /// The weighting of the headline RMS/VDV/MTVV.
     pub weighting: Weighting,
     pub keep_trace: bool,
+    /// The constant co-state λ of `ecms`, kg; `None`: the quasi-static `ecms` shooting's on the
+    /// scenario's command ([`crate::control::ecms_causal`]; [`super::ecms::drive_ecms`] adapts
+    /// it until the run is charge-sustaining).
+    pub costate_kg: Option<f64>,
 }
 
 impl Default for DriveOptions {
@@ -81,13 +86,28 @@ impl Default for DriveOptions {
             limits: RateLimits::default(),
             weighting: Weighting::Wd,
             keep_trace: false,
+            costate_kg: None,
         }
     }
 }
 
 /// Controllers that can run at the supervisor's control rate.
-pub const DRIVE_CONTROLLERS: [ControllerKind; 2] =
-    [ControllerKind::EngineOnly, ControllerKind::Rules];
+pub const DRIVE_CONTROLLERS: [ControllerKind; 3] = [
+    ControllerKind::EngineOnly,
+    ControllerKind::Rules,
+    ControllerKind::Ecms,
+];
+
+/// The controller of a dynamic run: `ecms` at the control rate with its co-state, the others
+/// as the quasi-static model builds them.
+fn drive_controller(design: &Design, opts: &DriveOptions) -> Result<Box<dyn control::Controller>> {
+    let opt = control::OptimalParams::default();
+    Ok(match (opts.controller, opts.costate_kg) {
+        (ControllerKind::Ecms, Some(l)) => Box::new(CausalEcms::with_lambda(opt, l)),
+        (ControllerKind::Ecms, None) => Box::new(CausalEcms::new(opt)),
+        (k, _) => control::build(k, &design.rules)?,
+    })
+}
 
 /// One trace row (at the trace period).
 #[derive(Debug, Clone, Serialize)]
@@ -253,7 +273,7 @@ pub fn drive(
     p.validate()?;
     opts.limits.validate()?;
     let v = DynVehicle::new(design, p);
-    let ctrl = control::build(opts.controller, &design.rules)?;
+    let ctrl = drive_controller(design, opts)?;
     let ip = &p.integrator;
     let per = Periods::new(ip, p.supervisor.control_period_s, scenario.duration_s);
     let h = per.step_s;

@@ -175,6 +175,7 @@ pub fn rate_limit_table(
                 limits: limits.clone(),
                 weighting,
                 keep_trace: false,
+                ..DriveOptions::default()
             };
             let r = drive(design, params, &scenario, &opts)?;
             Ok(LimitRun {

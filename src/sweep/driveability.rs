@@ -28,11 +28,15 @@ use crate::control::ControllerKind;
 use crate::design::Design;
 use crate::dynamic::manoeuvre::{Scenario, MANOEUVRES};
 use crate::dynamic::metrics::Weighting;
-use crate::dynamic::sim::{drive, DriveOptions, DriveSummary, DRIVE_CONTROLLERS};
+use crate::dynamic::sim::{drive, DriveOptions, DriveSummary};
 use crate::dynamic::supervisor::{RateLimits, LIMIT_KEYS};
 use crate::dynamic::DynamicParams;
 use crate::error::{HevxError, Result};
 use crate::io::trace::ColumnData;
+
+/// The controllers a sweep's manoeuvres run under.
+pub const SWEEP_CONTROLLERS: [ControllerKind; 2] =
+    [ControllerKind::EngineOnly, ControllerKind::Rules];
 
 /// The prefix of a rate-limit axis: `limits.isa_rate_max_nm_s`.
 pub const LIMIT_AXIS_PREFIX: &str = "limits.";
@@ -119,13 +123,14 @@ impl Driveability {
                 format!("value \"{}\": {e}", file.controller),
             )
         })?;
-        if !DRIVE_CONTROLLERS.contains(&controller) {
-            let known: Vec<&str> = DRIVE_CONTROLLERS.iter().map(|k| k.name()).collect();
+        if !SWEEP_CONTROLLERS.contains(&controller) {
+            let known: Vec<&str> = SWEEP_CONTROLLERS.iter().map(|k| k.name()).collect();
             return Err(err(
                 path,
                 "driveability.controller",
                 format!(
-                    "value \"{}\": the dynamic model runs {} only",
+                    "value \"{}\": a sweep's manoeuvres run {} (ecms shoots its co-state on a \
+                     whole cycle: hevx drive --cycle NAME --controller ecms)",
                     file.controller,
                     known.join(", ")
                 ),
@@ -198,6 +203,7 @@ impl Driveability {
                     limits: limits[d].clone(),
                     weighting: self.weighting,
                     keep_trace: false,
+                    ..DriveOptions::default()
                 };
                 drive(&designs[d], &self.params, &self.manoeuvres[m].1, &opts).map(|r| r.summary)
             })
