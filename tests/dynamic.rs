@@ -632,3 +632,29 @@ fn ecms_in_the_dynamic_model_is_charge_sustaining_and_beats_rules() {
     );
     assert!(gap > 0.0 && gap < 0.05, "{gap}");
 }
+
+/// A run the model cannot make physical is refused, never reported: under an ISA-torque lower
+/// rate limit of −50 N·m/s the rule-based controller on UDDS drains the baseline's pack past
+/// empty (the ISA keeps motoring for seconds after each request to stop).
+#[test]
+fn a_run_that_empties_the_pack_is_an_error_not_a_number() {
+    let design = Design::baseline();
+    let p = DynamicParams::default();
+    let scenario = Scenario::cycle(cycle::resolve("udds").unwrap());
+    let mut limits = hevx::dynamic::supervisor::RateLimits::default();
+    limits.set("isa_rate_min_nm_s", -50.0).unwrap();
+    let opts = DriveOptions {
+        limits,
+        ..DriveOptions::default()
+    };
+    let e = drive(&design, &p, &scenario, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("beyond empty") && e.contains("isa_rate_min_nm_s=-50"),
+        "{e}"
+    );
+    // Without the limit the same run stays inside the pack.
+    let ok = drive(&design, &p, &scenario, &DriveOptions::default()).unwrap();
+    assert!((0.0..=1.0).contains(&ok.summary.soc_final));
+}

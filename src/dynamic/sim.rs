@@ -262,7 +262,25 @@ fn index_at(time: &[f64], t: f64) -> usize {
     time.iter().position(|&x| x >= t).unwrap_or(time.len())
 }
 
-/// Runs `scenario` for `design` with the dynamic parameters `p`.
+/// A run that drove the battery beyond empty or full. The dynamic model has no battery
+/// management that would stop the ISA there, so its figures would not be physical: refused,
+/// with the limits in force (an ISA-torque lower rate limit can hold the ISA motoring for
+/// seconds after the controller asks it to stop).
+fn beyond_the_pack(soc: f64, t: f64, opts: &DriveOptions) -> HevxError {
+    let what = if soc < 0.0 { "empty" } else { "full" };
+    HevxError::Parameter {
+        key: "limits".into(),
+        value: opts.limits.label(),
+        message: format!(
+            "the run drove the battery beyond {what} (SOC {soc:.4} at t = {t:.2} s) under {}; \
+             the dynamic model has no battery management to stop the ISA there",
+            opts.controller
+        ),
+    }
+}
+
+/// Runs `scenario` for `design` with the dynamic parameters `p`; an error where the run
+/// drives the battery beyond empty or full ([`beyond_the_pack`]).
 pub fn drive(
     design: &Design,
     p: &DynamicParams,
@@ -324,6 +342,10 @@ pub fn drive(
             },
         );
         s = s_new;
+        let soc = s.0[ix::SOC];
+        if !(0.0..=1.0).contains(&soc) {
+            return Err(beyond_the_pack(soc, t + h, opts));
+        }
         let air_next = if disc.running {
             cylinder_air_flow(&v.engine, s.0[ix::W_E], s.0[ix::P_M])
         } else {
