@@ -811,10 +811,10 @@ impl Recorder {
         let a_bp = self.f_bp.process(a);
         self.acc_wd.push(t, a_wd);
         self.acc_bp.push(t, a_bp);
-        if k % self.n_jerk == 0 {
+        if k.is_multiple_of(self.n_jerk) {
             self.record.push(st);
         }
-        if self.keep_trace && k % self.n_trace == 0 {
+        if self.keep_trace && k.is_multiple_of(self.n_trace) {
             let jerk_now = self
                 .last_trace_accel
                 .map_or(0.0, |a0| (a - a0) / (self.n_trace as f64 * self.step_s));
