@@ -170,6 +170,11 @@ fn limit_sweep_rows_are_the_drive_table() {
     );
     let vdv = f64s(&df, "hard_accel_vdv_m_s1_75");
     assert_ne!(vdv[isa50], vdv[base_row]);
+    // Only the row without limits is the base design.
+    let names = df.column("design").unwrap().str().unwrap().clone();
+    for r in 0..df.height() {
+        assert_eq!(names.get(r) == Some("baseline"), r == base_row, "row {r}");
+    }
     let fuel = f64s(&df, "nycc_fuel_kg");
     assert!(fuel.iter().all(|&f| f == fuel[0]), "{fuel:?}");
 }

@@ -90,6 +90,12 @@ impl<'a> ChunkRecords<'a> {
     }
 }
 
+/// Whether an axis value is the base's: equal within 1e-9 relative, or the same infinity (a
+/// rate limit's "none").
+fn same_axis_value(x: f64, base: f64) -> bool {
+    x == base || (base.is_finite() && (x - base).abs() <= 1e-9 * base.abs().max(1.0))
+}
+
 /// `design_id`, one column per swept key (its value) and `design` ("baseline" for the point
 /// that is the base design, `design-<id>` otherwise).
 fn identity_columns(sweep: &Sweep, ids: &[usize]) -> Vec<Column> {
@@ -108,12 +114,13 @@ fn identity_columns(sweep: &Sweep, ids: &[usize]) -> Vec<Column> {
         .iter()
         .map(|(k, _)| sweep.base_axis_value(k))
         .collect();
-    let is_base =
-        |id: usize| {
-            sweep.point(id).iter().zip(&base_point).all(|(x, b)| {
-                b.is_some_and(|b| *x == b || (x - b).abs() <= 1e-9 * b.abs().max(1.0))
-            })
-        };
+    let is_base = |id: usize| {
+        sweep
+            .point(id)
+            .iter()
+            .zip(&base_point)
+            .all(|(x, b)| b.is_some_and(|b| same_axis_value(*x, b)))
+    };
     cols.push((
         "design".into(),
         ColumnData::Str(
