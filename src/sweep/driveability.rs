@@ -323,26 +323,21 @@ const GRADEABILITY: [Metric; 1] = [metric(
     "held 55 mph on every grade of the ramp",
 )];
 
+/// Why the tip-in metrics are missing (they come from one response, [`crate::dynamic::metrics::tip_in`]).
+const NO_TIP_IN: &str = "no tip-in response (the acceleration did not rise)";
+
 const TIP_IN: [Metric; 4] = [
-    metric(
-        "delay_s",
-        |s| s.tip_in.map(|t| t.delay_s),
-        "no tip-in response (the acceleration did not rise)",
-    ),
+    metric("delay_s", |s| s.tip_in.map(|t| t.delay_s), NO_TIP_IN),
     metric(
         "overshoot_pct",
         |s| s.tip_in.map(|t| t.overshoot_pct),
-        "no tip-in response (the acceleration did not rise)",
+        NO_TIP_IN,
     ),
-    metric(
-        "sag_pct",
-        |s| s.tip_in.map(|t| t.sag_pct),
-        "no tip-in response (the acceleration did not rise)",
-    ),
+    metric("sag_pct", |s| s.tip_in.map(|t| t.sag_pct), NO_TIP_IN),
     metric(
         "rise_m_s2",
         |s| s.tip_in.map(|t| t.accel_rise_m_s2),
-        "no tip-in response (the acceleration did not rise)",
+        NO_TIP_IN,
     ),
 ];
 
