@@ -3,8 +3,7 @@
 //! cannot complete a manoeuvre gets NaN and a reason, never a number; bad `[driveability]`
 //! sections and limit axes are refused before any work, naming the key and the value.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
 use hevx::control::ControllerKind;
 use hevx::design::Design;
@@ -14,21 +13,8 @@ use hevx::dynamic::table::rate_limit_table;
 use hevx::dynamic::DynamicParams;
 use polars::prelude::*;
 
-fn hevx() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hevx"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-fn run(args: &[&str]) -> Output {
-    hevx().args(args).output().unwrap()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
+mod common;
+use common::{run, write};
 
 fn base() -> String {
     format!("{}/designs/baseline.toml", env!("CARGO_MANIFEST_DIR"))

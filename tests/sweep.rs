@@ -3,25 +3,12 @@
 //! the unsharded run, parts read back with Polars with the promised schema.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::Stdio;
 
 use polars::prelude::*;
 
-fn hevx() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hevx"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-fn run(args: &[&str]) -> Output {
-    hevx().args(args).output().unwrap()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
+mod common;
+use common::{hevx, run, write};
 
 const SMALL: &str = r#"
 base = "BASE"

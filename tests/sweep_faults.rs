@@ -9,24 +9,11 @@ use std::time::{Duration, Instant};
 
 use polars::prelude::*;
 
-fn hevx() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hevx"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-fn run(args: &[&str]) -> Output {
-    hevx().args(args).output().unwrap()
-}
+mod common;
+use common::{hevx, run, write};
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
 }
 
 /// 12 designs on two short cycles, two designs a chunk: six parts, a few seconds on the CPU.
